@@ -1,0 +1,152 @@
+"""The ``clars`` command: every step of the pipeline, runnable by hand.
+
+A problem the user can fix (a bad map, config value, method or checkpoint) prints one line naming
+the file and the problem and exits with status 2; nothing is half-written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+
+from clars.errors import ClarsError
+
+METHODS = ("dqn", "iddqn", "eppe_dqn", "count_dqn", "clars_dqn")
+
+
+def cmd_maps(args):
+    from clars.layouts import cli_maps
+
+    cli_maps(args)
+
+
+def cmd_check_map(args):
+    from clars.layouts import cli_check_map
+
+    cli_check_map(args)
+
+
+def cmd_train(args):
+    import torch
+
+    from clars.config import load_config
+
+    torch.set_num_threads(args.threads)
+    cfg = load_config(args.config, args.set)
+    kwargs = {}
+    switches_off = [name for name in ("ars", "per", "cl") if getattr(args, f"no_{name}")]
+    if args.method == "clars_dqn":
+        from clars.clars_dqn import Switches
+
+        kwargs["switches"] = Switches(**{name: False for name in switches_off})
+    elif switches_off:
+        raise ClarsError(f"--no-{switches_off[0]}: only clars_dqn has the ARS, PER and CL switches")
+    module = importlib.import_module(f"clars.{args.method}")
+    summary = module.train(cfg, args.seed, args.out, resume=args.resume, **kwargs)
+    final = summary["final_eval"]
+    print(f"{summary['method']} seed {args.seed}: {summary['episodes']} episodes in {summary['wall']['total']:.1f} s; "
+          f"greedy on {final['map']}: SR {final['success_rate']:.3f}, APL {final['average_path_length']:.1f}")
+
+
+def cmd_evaluate(args):
+    from clars.evaluate import evaluate
+    from clars.io import write_json
+
+    result = evaluate(args.checkpoint, args.map, tasks=args.tasks, n_tasks=args.n_tasks, seed=args.seed)
+    if args.out:
+        write_json(args.out, result)
+    print(f"{result['map']}: SR {result['success_rate']:.3f}, APL {result['average_path_length']:.2f}, "
+          f"SPL {result['spl']:.3f} on {result['n_tasks']} tasks")
+
+
+def cmd_record(args):
+    from clars.record import cli_record
+
+    cli_record(args)
+
+
+def cmd_replay(args):
+    from clars.record import cli_replay
+
+    cli_replay(args)
+
+
+def cmd_bench(args):
+    from clars.bench import cli_bench
+
+    cli_bench(args)
+
+
+def parser() -> argparse.ArgumentParser:
+    top = argparse.ArgumentParser(prog="clars", description=__doc__.splitlines()[0])
+    sub = top.add_subparsers(dest="command", required=True)
+
+    p = sub.add_parser("maps", help="regenerate maps/ (layouts and fixed task sets) and paper_figures/layouts.png")
+    p.add_argument("--out", default=None, help="folder for the .map and .tasks.csv files (default: maps/)")
+    p.add_argument("--size", type=int, default=None, help="grid side (default: the reproduction's)")
+    p.set_defaults(func=cmd_maps)
+
+    p = sub.add_parser("check-map", help="validate a MovingAI .map file")
+    p.add_argument("path")
+    p.set_defaults(func=cmd_check_map)
+
+    p = sub.add_parser("train", help="train one method and write metrics, summary and model to --out")
+    p.add_argument("method", choices=METHODS)
+    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--out", required=True, help="run folder")
+    p.add_argument("--config", default=None, help="config file (default: workflow/config.yaml)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
+    p.add_argument("--no-ars", action="store_true", help="clars_dqn without adaptive reward shaping")
+    p.add_argument("--no-per", action="store_true", help="clars_dqn with uniform instead of prioritized replay")
+    p.add_argument("--no-cl", action="store_true", help="clars_dqn without curriculum (= ARS-DQN)")
+    p.add_argument("--resume", action="store_true", help="continue from --out's last checkpoint, if any")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: one core per run)")
+    p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser("evaluate", help="greedy evaluation of a trained run on a map's tasks")
+    p.add_argument("--checkpoint", required=True, help="run folder holding model.safetensors and summary.json")
+    p.add_argument("--map", required=True, help="layout name or .map path")
+    p.add_argument("--tasks", default=None, help="tasks CSV (default: the map's own .tasks.csv)")
+    p.add_argument("--n-tasks", type=int, default=None, help="draw this many random tasks instead")
+    p.add_argument("--seed", type=int, default=0, help="seed for --n-tasks")
+    p.add_argument("--out", default=None, help="write the result JSON here")
+    p.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("record", help="record greedy episodes of a run on a map as a rerun .rrd file")
+    p.add_argument("--checkpoint", required=True)
+    p.add_argument("--map", required=True)
+    p.add_argument("--episodes", type=int, default=3)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_record)
+
+    p = sub.add_parser("replay", help="open a rollout recording (.rrd) in the rerun viewer")
+    p.add_argument("path")
+    p.set_defaults(func=cmd_replay)
+
+    p = sub.add_parser("bench", help="side-by-side training-speed benchmark (results/benchmarks/)")
+    p.add_argument("--episodes", type=int, default=None, help="episodes per measured run")
+    p.add_argument("--repeats", type=int, default=None, help="repeats per configuration (median reported)")
+    p.add_argument("--out", default="results/benchmarks")
+    p.add_argument("--quick", action="store_true", help="a tiny run to check the benchmark itself")
+    p.set_defaults(func=cmd_bench)
+    return top
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    try:
+        args.func(args)
+    except ClarsError as err:
+        print(f"clars: error: {err}", file=sys.stderr)
+        sys.exit(2)
+    except KeyboardInterrupt:
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()
+
+__all__ = ["main", "parser", "json"]

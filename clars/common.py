@@ -1,0 +1,368 @@
+"""What every training loop shares: seeding, the ε schedule, acting in the batched environment,
+episodes, timers, the metrics log, checkpoints and the saved model.
+
+The method files (``dqn.py``, ``clars_dqn.py``, ...) import these so that each of them shows only
+its own idea.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import platform
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+from safetensors.torch import save_file
+from tqdm import tqdm
+
+from clars.env import Rewards, VecGridPath
+from clars.errors import ClarsError
+from clars.io import atomic_path, write_json
+from clars.mapfile import load_map
+from clars.nets import build_labels
+
+METRICS, SUMMARY, MODEL, CHECKPOINT = "metrics.jsonl", "summary.json", "model.safetensors", "checkpoint.pt"
+
+
+class TrainingError(ClarsError):
+    """A run that cannot go on: a diverged loss, a corrupt checkpoint, an output it would overwrite."""
+
+
+def seeded(seed: int) -> np.random.Generator:
+    """One seed for everything: torch's generator (network initialisation) and numpy's (all the rest)."""
+    torch.manual_seed(seed)
+    return np.random.default_rng(seed)
+
+
+def rewards_of(cfg: dict) -> Rewards:
+    return Rewards(cfg["collision_penalty"], cfg["goal_reward"], cfg["step_penalty"])
+
+
+def linear_epsilon(cfg: dict, episode: int) -> float:
+    """ε falls linearly from ``epsilon_start`` to ``epsilon_end`` over the first ``epsilon_fraction``
+    of the training episodes, then stays."""
+    span = cfg["epsilon_fraction"] * cfg["episodes"]
+    progress = min(1.0, episode / span) if span > 0 else 1.0
+    return cfg["epsilon_start"] + progress * (cfg["epsilon_end"] - cfg["epsilon_start"])
+
+
+class Timers:
+    """Cumulative wall time by category; ``other`` is whatever the named categories do not cover."""
+
+    def __init__(self, names=("network", "ars")):
+        self.totals = dict.fromkeys(names, 0.0)
+        self.start = time.perf_counter()
+        self.offset = 0.0  # time of the run before a resume
+
+    def __call__(self, name):
+        return _Timer(self.totals, name)
+
+    def snapshot(self) -> dict:
+        total = self.offset + time.perf_counter() - self.start
+        out = {k: round(v, 4) for k, v in self.totals.items()}
+        out["other"] = round(total - sum(self.totals.values()), 4)
+        out["total"] = round(total, 4)
+        return out
+
+    def state_dict(self):
+        return {"totals": dict(self.totals), "elapsed": self.offset + time.perf_counter() - self.start}
+
+    def load_state_dict(self, state):
+        self.totals.update(state["totals"])
+        self.offset, self.start = state["elapsed"], time.perf_counter()
+
+
+class _Timer:
+    __slots__ = ("totals", "name", "t0")
+
+    def __init__(self, totals, name):
+        self.totals, self.name = totals, name
+
+    def __enter__(self):
+        self.t0 = time.perf_counter()
+
+    def __exit__(self, *exc):
+        self.totals[self.name] += time.perf_counter() - self.t0
+
+
+@dataclass
+class Stage:
+    """A training map: its name, obstacle grid and index among the run's maps (the replay's map_id)."""
+
+    map_id: int
+    name: str
+    blocked: np.ndarray
+
+
+def load_stages(names, grid_size: int) -> list[Stage]:
+    stages = []
+    for i, name in enumerate(names):
+        label, blocked = load_map(name)
+        if blocked.shape != (grid_size, grid_size):
+            raise ClarsError(f"{name}: map is {blocked.shape[0]}x{blocked.shape[1]}, config grid_size is {grid_size}")
+        stages.append(Stage(i, label, blocked))
+    return stages
+
+
+def obstacle_stack(stages: list[Stage]) -> torch.Tensor:
+    """(M, H, W) int8 obstacle grids, indexed by a transition's map_id to rebuild its state."""
+    return torch.from_numpy(np.stack([s.blocked for s in stages]).astype(np.int8))
+
+
+@dataclass
+class Episode:
+    """One finished episode of one copy, as arrays over its T steps."""
+
+    map_id: int
+    goal: np.ndarray  # (2,)
+    agent: np.ndarray  # (T, 2)
+    action: np.ndarray  # (T,)
+    reward: np.ndarray  # (T,) extrinsic
+    next_agent: np.ndarray  # (T, 2)
+    terminated: bool  # the last step ended the episode (collision or goal), not truncation
+    success: bool
+    extras: dict = field(default_factory=dict)  # per-step values a method computed while acting
+
+    def __len__(self):
+        return len(self.action)
+
+    def transitions(self, reward: np.ndarray, **fields) -> dict:
+        """The episode as a replay batch with the given training reward; ``done`` marks a true end,
+        so a truncated last step still bootstraps."""
+        n = len(self)
+        done = np.zeros(n, bool)
+        done[-1] = self.terminated
+        batch = {
+            "map_id": np.full(n, self.map_id, np.int8),
+            "agent": self.agent,
+            "goal": np.broadcast_to(self.goal, (n, 2)),
+            "action": self.action.astype(np.int8),
+            "reward": reward.astype(np.float32),
+            "next_agent": self.next_agent,
+            "done": done,
+        }
+        batch.update(fields)
+        return batch
+
+
+def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
+    """Discounted Monte-Carlo return from each step to the episode's end (the paper's G_ex)."""
+    out = np.empty(len(rewards), np.float32)
+    running = 0.0
+    for t in range(len(rewards) - 1, -1, -1):
+        running = rewards[t] + gamma * running
+        out[t] = running
+    return out
+
+
+class Collector:
+    """Acts ε-greedily in all copies of a `VecGridPath` with one forward pass per step and hands
+    back the episodes that finished, in copy order.
+
+    ``extra_nets`` (name → network with one output per action) are evaluated in the same step and
+    their value at the chosen action is kept per step (CLARS-DQN keeps r_η(s, a) this way).
+    """
+
+    def __init__(self, stage: Stage, cfg: dict, rng: np.random.Generator, extra_nets: dict | None = None):
+        self.stage, self.rng = stage, rng
+        self.extra_nets = extra_nets or {}
+        n, horizon = cfg["n_envs"], cfg["max_steps"]
+        self.env = VecGridPath(stage.blocked, n, rng, rewards_of(cfg), max_steps=horizon)
+        self.env.reset()
+        self.obstacles = obstacle_stack([stage])
+        self.t = np.zeros(n, np.int64)
+        self.traj = {
+            "agent": np.zeros((n, horizon, 2), np.int16),
+            "next_agent": np.zeros((n, horizon, 2), np.int16),
+            "action": np.zeros((n, horizon), np.int64),
+            "reward": np.zeros((n, horizon), np.float32),
+            **{name: np.zeros((n, horizon), np.float32) for name in self.extra_nets},
+        }
+
+    def step(self, q_net, epsilon: float, timers: Timers | None = None) -> list[Episode]:
+        env, n = self.env, self.env.n
+        copies = torch.arange(n)
+        labels = build_labels(self.obstacles, torch.zeros(n, dtype=torch.long),
+                              torch.from_numpy(env.agent), torch.from_numpy(env.goal))
+        with torch.inference_mode():
+            greedy = q_net(labels).argmax(1).numpy()
+        explore = self.rng.random(n) < epsilon
+        actions = np.where(explore, self.rng.integers(4, size=n), greedy)
+        extras = {}
+        if self.extra_nets:
+            with (timers("ars") if timers else contextlib.nullcontext()), torch.inference_mode():
+                chosen = torch.from_numpy(actions)
+                extras = {k: net(labels)[copies, chosen].numpy() for k, net in self.extra_nets.items()}
+        step = env.step(actions)
+        rows, t = np.arange(n), self.t
+        self.traj["agent"][rows, t] = step.agent
+        self.traj["next_agent"][rows, t] = step.next_agent
+        self.traj["action"][rows, t] = actions
+        self.traj["reward"][rows, t] = step.reward
+        for k, v in extras.items():
+            self.traj[k][rows, t] = v
+        self.t += 1
+        finished = []
+        for i in np.flatnonzero(step.terminated | step.truncated):
+            T = self.t[i]
+            arrays = {k: v[i, :T].copy() for k, v in self.traj.items()}
+            finished.append(Episode(
+                map_id=self.stage.map_id, goal=step.goal[i].copy(), agent=arrays.pop("agent"),
+                action=arrays.pop("action"), reward=arrays.pop("reward"), next_agent=arrays.pop("next_agent"),
+                terminated=bool(step.terminated[i]), success=bool(step.success[i]), extras=arrays,
+            ))
+            self.t[i] = 0
+        return finished
+
+    def state_dict(self):
+        return {"env": self.env.state_dict(), "t": self.t.copy(), "traj": {k: v.copy() for k, v in self.traj.items()}}
+
+    def load_state_dict(self, state):
+        self.env.load_state_dict(state["env"])
+        self.t[:] = state["t"]
+        for k, v in state["traj"].items():
+            self.traj[k][:] = v
+
+
+def batch_tensors(batch: dict, obstacles: torch.Tensor) -> dict:
+    """A replay batch as tensors, with the label matrices of s and s' rebuilt from positions."""
+    map_id = torch.from_numpy(batch["map_id"])
+    goal = torch.from_numpy(batch["goal"])
+    out = {
+        "obs": build_labels(obstacles, map_id, torch.from_numpy(batch["agent"]), goal),
+        "next_obs": build_labels(obstacles, map_id, torch.from_numpy(batch["next_agent"]), goal),
+        "action": torch.from_numpy(batch["action"]).long(),
+        "done": torch.from_numpy(batch["done"]).float(),
+    }
+    for key, value in batch.items():
+        if value.dtype == np.float32:
+            out[key] = torch.from_numpy(value)
+    return out
+
+
+def check_finite(value: float, name: str, episode: int, out: Path) -> float:
+    if not math.isfinite(value):
+        raise TrainingError(f"{out}: episode {episode}: {name} is {value}; training stopped")
+    return value
+
+
+# ---- state for checkpoints: numpy arrays become tensors so torch.load(weights_only=True) reads them
+
+
+def to_tensors(obj):
+    if isinstance(obj, np.ndarray):
+        return torch.from_numpy(np.ascontiguousarray(obj))
+    if isinstance(obj, dict):
+        return {k: to_tensors(v) for k, v in obj.items()}
+    return obj
+
+
+def to_numpy(obj):
+    if isinstance(obj, torch.Tensor):
+        return obj.numpy()
+    if isinstance(obj, dict):
+        return {k: to_numpy(v) for k, v in obj.items()}
+    return obj
+
+
+class RunDir:
+    """The files of one training run: metrics written as the run goes, checkpoints, the final model
+    and summary. The metrics file only gets its final name when the run finishes, so an interrupted
+    run never leaves an output that looks complete."""
+
+    def __init__(self, out: str | Path, resume: bool):
+        self.out = Path(out)
+        self.partial = self.out / (METRICS + ".partial")
+        if (self.out / SUMMARY).exists():
+            raise TrainingError(f"{self.out}: already holds a finished run ({SUMMARY}); choose another --out")
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.checkpoint = self.out / CHECKPOINT
+        self.resume = resume and self.checkpoint.exists()
+        if not self.resume:
+            self.partial.unlink(missing_ok=True)
+        self.progress = None
+
+    def load_checkpoint(self) -> dict:
+        try:
+            state = torch.load(self.checkpoint, weights_only=True)
+            state["rng"] = json.loads(state["rng"])
+        except Exception as err:  # any unreadable or foreign file is the same user-facing problem
+            raise TrainingError(f"{self.checkpoint}: not a readable clars checkpoint ({type(err).__name__})") from None
+        # Keep exactly the metrics lines the checkpoint had written; later ones are replayed.
+        lines = self.partial.read_text().splitlines(keepends=True)[: state["episode"]] if self.partial.exists() else []
+        if len(lines) != state["episode"]:
+            raise TrainingError(f"{self.partial}: has {len(lines)} lines, checkpoint is at episode {state['episode']}")
+        with atomic_path(self.partial) as tmp:
+            tmp.write_text("".join(lines))
+        return state
+
+    def save_checkpoint(self, state: dict, rng: np.random.Generator):
+        self._log_file().flush()
+        state = dict(to_tensors(state), rng=json.dumps(rng.bit_generator.state))
+        with atomic_path(self.checkpoint) as tmp:
+            torch.save(state, tmp)
+
+    def _log_file(self):
+        if not hasattr(self, "_file"):
+            self._file = open(self.partial, "a", encoding="utf-8")  # noqa: SIM115 - closed in finish()
+        return self._file
+
+    def log(self, record: dict):
+        self._log_file().write(json.dumps(record, sort_keys=True) + "\n")
+
+    def start_progress(self, total: int, initial: int, desc: str):
+        self.progress = tqdm(total=total, initial=initial, desc=desc, unit="ep", disable=not sys.stderr.isatty())
+
+    def finish(self, nets: dict, summary: dict):
+        """Write the model (weights only) and the summary, then give the metrics their final name."""
+        self._log_file().close()
+        if self.progress:
+            self.progress.close()
+        tensors = {f"{name}.{k}": v.detach().contiguous() for name, net in nets.items()
+                   for k, v in net.state_dict().items()}
+        metadata = {"method": summary["method"], "grid_size": str(summary["config"]["grid_size"]),
+                    "networks": ",".join(nets)}
+        with atomic_path(self.out / MODEL) as tmp:
+            save_file(tensors, str(tmp), metadata=metadata)
+        self.partial.replace(self.out / METRICS)
+        write_json(self.out / SUMMARY, summary)
+        self.checkpoint.unlink(missing_ok=True)
+
+
+def versions() -> dict:
+    import gymnasium
+
+    return {"python": platform.python_version(), "torch": torch.__version__, "numpy": np.__version__,
+            "gymnasium": gymnasium.__version__, "platform": platform.platform(), "cpu": cpu_model(),
+            "threads": torch.get_num_threads()}
+
+
+def cpu_model() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def episode_record(episode: int, stage: Stage, ep: Episode, total_reward: np.ndarray, epsilon: float,
+                   losses: dict, timers: Timers, **extra) -> dict:
+    """One metrics.jsonl line. Wall times live under "wall", the only key that differs between two
+    runs with the same seed on the same machine."""
+    record = {
+        "episode": episode, "stage": stage.map_id + 1, "map": stage.name,
+        "return_ex": round(float(ep.reward.sum()), 6), "return_total": round(float(total_reward.sum()), 6),
+        "length": len(ep), "success": ep.success, "epsilon": round(epsilon, 6),
+        **{k: (None if v is None else round(float(v), 6)) for k, v in losses.items()},
+        **extra,
+        "wall": timers.snapshot(),
+    }
+    return record

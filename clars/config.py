@@ -1,0 +1,65 @@
+"""The run configuration: ``workflow/config.yaml``, checked against its schema, with ``--set`` overrides."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jsonschema
+import yaml
+
+from clars.errors import ClarsError
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_CONFIG = REPO_ROOT / "workflow" / "config.yaml"
+SCHEMA = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ClarsError):
+    """A config file or ``--set`` override that is malformed or fails the schema."""
+
+
+def _schema() -> dict:
+    return yaml.safe_load(SCHEMA.read_text())
+
+
+def validate(config: dict, source: str | Path) -> dict:
+    """Raise ConfigError naming ``source``, the key and the schema's message if ``config`` is invalid."""
+    try:
+        jsonschema.validate(config, _schema())
+    except jsonschema.ValidationError as err:
+        where = ".".join(str(p) for p in err.absolute_path) or "(top level)"
+        raise ConfigError(f"{source}: {where}: {err.message}") from None
+    return config
+
+
+def parse_overrides(pairs: list[str], config: dict, source: str = "--set") -> dict:
+    """Turn ``key=value`` strings into a dict; values are YAML (``0.3``, ``true``, ``[0, 1]``)."""
+    overrides = {}
+    for pair in pairs:
+        key, sep, text = pair.partition("=")
+        if not sep:
+            raise ConfigError(f"{source}: {pair!r} is not key=value")
+        if key not in config:
+            raise ConfigError(f"{source}: unknown key {key!r}; valid keys: {', '.join(sorted(config))}")
+        try:
+            overrides[key] = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ConfigError(f"{source}: {key}: {text!r} is not a valid value") from None
+    return overrides
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] = ()) -> dict:
+    """Read, override and validate a config; every problem is one ConfigError line."""
+    path = Path(path) if path else DEFAULT_CONFIG
+    try:
+        config = yaml.safe_load(path.read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such config file") from None
+    except yaml.YAMLError as err:
+        line = getattr(getattr(err, "problem_mark", None), "line", None)
+        raise ConfigError(f"{path}:{'' if line is None else line + 1}: not valid YAML") from None
+    if not isinstance(config, dict):
+        raise ConfigError(f"{path}: expected a mapping of keys to values")
+    validate(config, path)
+    config.update(parse_overrides(list(overrides), config))
+    return validate(config, f"{path} with --set {' '.join(overrides)}" if overrides else path)

@@ -1,0 +1,216 @@
+"""Map files in the MovingAI format, and the task sets that go with them.
+
+A map file (https://movingai.com/benchmarks/formats.html) is four header lines and the grid::
+
+    type octile
+    height 20
+    width 20
+    map
+    ....@@.@@.@@....
+    ...
+
+Passable cells are ``.``, ``G`` and ``S``; ``@``, ``O``, ``T`` and ``W`` are obstacles (this
+project has no terrain costs, so MovingAI's swamp ``S`` counts as ground and its water ``W`` as an
+obstacle). The reader accepts any standard MovingAI map: CRLF line ends, trailing whitespace,
+``height``/``width`` in either order and blank lines after the grid. Whatever else is wrong makes
+:class:`MapError` name the file, the line and the problem, because a map that loads "almost right"
+would silently change every result computed on it.
+
+A task file is CSV with the header ``start_row,start_col,goal_row,goal_col,optimal_length``, one
+task per line, ``optimal_length`` being the BFS distance from start to goal.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import numpy as np
+
+from clars import oracle
+from clars.errors import ClarsError
+from clars.io import atomic_write
+
+MAPS_DIR = Path(__file__).resolve().parents[1] / "maps"
+PASSABLE = frozenset(".GS")
+BLOCKED = frozenset("@OTW")
+TASK_COLUMNS = ("start_row", "start_col", "goal_row", "goal_col", "optimal_length")
+HEADER_LINES = 4  # type, height, width, map: grid row r is on line r + 5
+
+
+class MapError(ClarsError):
+    """A map or task file that cannot be used; the message is ``"<path>:<line>: <problem>"``."""
+
+
+def _fail(path, line: int | None, problem: str) -> MapError:
+    where = f"{path}:{line}" if line is not None else f"{path}"
+    return MapError(f"{where}: {problem}")
+
+
+def _read_lines(path) -> list[str]:
+    """The file's lines without line ends or trailing whitespace."""
+    try:
+        data = Path(path).read_bytes()
+    except FileNotFoundError:
+        raise _fail(path, None, "no such file") from None
+    except OSError as e:
+        raise _fail(path, None, f"cannot read: {e.strerror or e}") from None
+    # latin-1 maps every byte to one character, so decoding never fails and a stray byte is
+    # reported as an unknown character on its own line instead of as a UnicodeDecodeError.
+    # Split on "\n" only: str.splitlines would also split on \x0b, \x1c, \x85, ... and shift
+    # every line number after them.
+    return [line.rstrip() for line in data.decode("latin-1").split("\n")]
+
+
+def _parse_header(path, lines: list[str]) -> tuple[int, int]:
+    """Check the four header lines; return (height, width)."""
+    if len(lines) < HEADER_LINES:
+        raise _fail(path, len(lines), "file ends inside the header (need type, height, width, map)")
+    words = lines[0].split()
+    if len(words) != 2 or words[0] != "type" or not (words[1].isascii() and words[1].isalnum()):
+        raise _fail(path, 1, f"expected 'type octile', found {lines[0][:40]!r}")
+    sizes = {}
+    for lineno in (2, 3):
+        words = lines[lineno - 1].split()
+        ok = len(words) == 2 and words[0] in ("height", "width") and words[0] not in sizes
+        if not ok or not (words[1].isascii() and words[1].isdigit()) or int(words[1]) == 0:
+            raise _fail(
+                path, lineno, f"expected 'height H' and 'width W' (H, W > 0), found {lines[lineno - 1][:40]!r}"
+            )
+        sizes[words[0]] = int(words[1])
+    if lines[3].strip() != "map":
+        raise _fail(path, 4, f"expected 'map', found {lines[3][:40]!r}")
+    return sizes["height"], sizes["width"]
+
+
+def read_map(path, require_connected: bool = True) -> np.ndarray:
+    """Read a MovingAI map; return ``blocked``, a bool array (H, W), True for an obstacle.
+
+    Raises MapError for: a missing or unreadable file, a wrong header, a row count or row width
+    that does not match the header, rows of unequal length, an unknown character, a map without a
+    free cell and, when ``require_connected``, free space split into several regions (a task
+    between two regions would have no solution).
+    """
+    lines = _read_lines(path)
+    height, width = _parse_header(path, lines)
+    rows = lines[HEADER_LINES:]
+    while rows and rows[-1] == "":
+        rows.pop()
+    for i, row in enumerate(rows):
+        bad = next((ch for ch in row if ch not in PASSABLE and ch not in BLOCKED), None)
+        if bad is not None:
+            col = row.index(bad)
+            raise _fail(path, HEADER_LINES + 1 + i, f"unknown character {bad!r} in column {col + 1}")
+    for i, row in enumerate(rows):
+        if len(row) != len(rows[0]):
+            raise _fail(
+                path, HEADER_LINES + 1 + i, f"row has {len(row)} cells, the first row has {len(rows[0])}"
+            )
+    if len(rows) != height:
+        line = HEADER_LINES + len(rows) if rows else HEADER_LINES
+        raise _fail(path, line, f"header says height {height} but the map has {len(rows)} rows")
+    if len(rows[0]) != width:
+        raise _fail(path, HEADER_LINES + 1, f"header says width {width} but the rows have {len(rows[0])} cells")
+    blocked = np.array([[ch in BLOCKED for ch in row] for row in rows], dtype=bool)
+    if blocked.all():
+        raise _fail(path, None, "the map has no free cell")
+    if require_connected:
+        labels = oracle.components(blocked)
+        if labels.max() > 0:
+            r, c = (int(x) for x in np.argwhere(labels == 1)[0])
+            r0, c0 = (int(x) for x in np.argwhere(labels == 0)[0])
+            raise _fail(
+                path,
+                HEADER_LINES + 1 + r,
+                f"free space is split into {labels.max() + 1} regions: "
+                f"cell (row {r}, col {c}) cannot reach cell (row {r0}, col {c0})",
+            )
+    return blocked
+
+
+def format_map(blocked: np.ndarray) -> str:
+    """The exact MovingAI text for ``blocked`` ('.' free, '@' obstacle), ending in a newline."""
+    blocked = np.asarray(blocked, dtype=bool)
+    h, w = blocked.shape
+    rows = ["".join("@" if b else "." for b in row) for row in blocked]
+    return "\n".join(["type octile", f"height {h}", f"width {w}", "map", *rows]) + "\n"
+
+
+def write_map(path, blocked: np.ndarray) -> None:
+    """Write ``blocked`` as a MovingAI map file, atomically."""
+    atomic_write(path, format_map(blocked))
+
+
+def load_map(name_or_path, maps_dir=MAPS_DIR) -> tuple[str, np.ndarray]:
+    """Return ``(name, blocked)`` for a layout name (``"fishbone"`` -> maps/fishbone.map) or a path.
+
+    Anything containing a path separator or ending in ``.map`` is a path; the name is then the
+    file's stem.
+    """
+    text = os.fspath(name_or_path)
+    if "/" in text or os.sep in text or text.endswith(".map"):
+        path = Path(text)
+    else:
+        path = Path(maps_dir) / f"{text}.map"
+        if not path.exists():
+            known = sorted(p.stem for p in Path(maps_dir).glob("*.map"))
+            raise _fail(path, None, f"no map named {text!r} (known: {', '.join(known) or 'none'})")
+    return path.stem, read_map(path)
+
+
+def read_tasks(path, blocked: np.ndarray | None = None) -> np.ndarray:
+    """Read a task CSV; return int64 (N, 5): start_row, start_col, goal_row, goal_col, optimal_length.
+
+    With ``blocked`` given, also check each task against the map: cells on the map and free,
+    start != goal, and optimal_length equal to the BFS distance.
+    """
+    lines = _read_lines(path)
+    while lines and lines[-1] == "":
+        lines.pop()
+    if not lines or lines[0] != ",".join(TASK_COLUMNS):
+        raise _fail(path, 1, f"expected the header {','.join(TASK_COLUMNS)!r}")
+    tasks = []
+    for lineno, line in enumerate(lines[1:], start=2):
+        fields = line.split(",")
+        if len(fields) != len(TASK_COLUMNS) or not all(f.isascii() and f.isdigit() for f in fields):
+            raise _fail(path, lineno, f"expected {len(TASK_COLUMNS)} non-negative integers, found {line[:60]!r}")
+        tasks.append([int(f) for f in fields])
+    if not tasks:
+        raise _fail(path, None, "no tasks")
+    tasks = np.array(tasks, dtype=np.int64)
+    if blocked is not None:
+        _check_tasks(path, tasks, np.asarray(blocked, dtype=bool))
+    return tasks
+
+
+def _check_tasks(path, tasks: np.ndarray, blocked: np.ndarray) -> None:
+    h, w = blocked.shape
+    fields = {}  # goal -> distance field, computed once per distinct goal
+    for i, (sr, sc, gr, gc, length) in enumerate(tasks.tolist()):
+        lineno = i + 2
+        for what, r, c in (("start", sr, sc), ("goal", gr, gc)):
+            if not (r < h and c < w):
+                raise _fail(path, lineno, f"{what} (row {r}, col {c}) is outside the {h}x{w} map")
+            if blocked[r, c]:
+                raise _fail(path, lineno, f"{what} (row {r}, col {c}) is an obstacle")
+        if (sr, sc) == (gr, gc):
+            raise _fail(path, lineno, "start and goal are the same cell")
+        if (gr, gc) not in fields:
+            fields[gr, gc] = oracle.distance_field(blocked, (gr, gc))
+        true_length = int(fields[gr, gc][sr, sc])
+        if true_length != length:
+            raise _fail(path, lineno, f"optimal_length is {length} but the shortest path has {true_length} moves")
+
+
+def format_tasks(tasks: np.ndarray) -> str:
+    """The exact CSV text for ``tasks`` (N, 5), header included, ending in a newline."""
+    tasks = np.asarray(tasks, dtype=np.int64)
+    if tasks.ndim != 2 or tasks.shape[1] != len(TASK_COLUMNS):
+        raise ValueError(f"tasks must have shape (N, {len(TASK_COLUMNS)}), got {tasks.shape}")
+    lines = [",".join(TASK_COLUMNS)] + [",".join(str(v) for v in row) for row in tasks.tolist()]
+    return "\n".join(lines) + "\n"
+
+
+def write_tasks(path, tasks: np.ndarray) -> None:
+    """Write a task CSV atomically."""
+    atomic_write(path, format_tasks(tasks))

@@ -1,0 +1,68 @@
+# CLARS reproduction: every hyperparameter, with where its value comes from.
+#   paper: stated in the paper (section given)   ref: from the cited work it follows (named)
+#   ours:  the paper is silent (its Table 1 is not in our text); why we chose the value
+# `clars train --set key=value` overrides any key of the training part; the schema is
+# workflow/schemas/config.schema.yaml.
+
+# ---- environment (section 2) ----
+grid_size: 20              # ours: the layouts' side; big enough that all eight stay recognizable, small enough for a 2-core laptop
+collision_penalty: 1.0     # ours: λ1; the same magnitude as the goal reward, so crashing is as bad as reaching is good
+goal_reward: 1.0           # ours: λ2
+step_penalty: 0.01         # ours: λ3; a 100-step walk costs as much as one collision
+max_steps: 100             # ours: 5 × grid_size; longer than any optimal path in the eight layouts (the longest is under 60)
+
+# ---- shared by every method (section 4: "the same network architecture and hyperparameters") ----
+episodes: 3000             # ours: training episodes per run, sized for the 120-minute default pipeline on 2 cores
+n_envs: 16                 # ours: copies of the map stepped together; acting is one forward pass for all of them
+gamma: 0.99                # ref: CleanRL dqn.py default discount
+learning_rate: 0.0005      # ours: Adam step size of the Q-network, fast enough for the short default budget
+batch_size: 64             # ref: CleanRL dqn.py uses 128; ours 64, the batch the cost figures in DESIGN.md assume
+buffer_size: 50000         # ours: holds the last ~1500 episodes of a run at typical lengths
+learning_starts: 500       # ours: transitions collected before the first gradient step
+update_every_episodes: 1   # ours: N_π of Algorithm 1 (Q-network updated every N_π episodes)
+gradient_steps: 8          # ours: N_Q of Algorithm 1 (gradient steps per Q update)
+target_update_steps: 500   # ref: CleanRL dqn.py hard target-network copy every 500 steps
+epsilon_start: 1.0         # ref: CleanRL dqn.py
+epsilon_end: 0.05          # ref: CleanRL dqn.py
+epsilon_fraction: 0.5      # ref: CleanRL dqn.py exploration_fraction, here a fraction of the episodes
+max_grad_norm: 10.0        # ours: gradient clipping keeps early updates on ±1 rewards stable
+checkpoint_every: 500      # ours: episodes between resumable checkpoints
+final_eval_tasks: 300      # ours: the fixed training-map task set size at the end of a run (maps/<map>.tasks.csv)
+train_map: fishbone        # paper section 4: the baselines (and the last curriculum stage) train on fishbone
+
+# ---- ARS, adaptive reward shaping (sections 3.1, 3.2; ExploRS, Devidze et al. 2022) ----
+ars_weight: 0.1            # paper section 4.1: w ∈ {0.1, 0.3, 0.5} studied; ours: 0.1 as the default
+ars_learning_rate: 0.0001  # ours: α_η, below the Q-network's so the shaping moves slower than the policy
+critic_learning_rate: 0.0005  # ours: same as the Q-network
+ars_every_episodes: 2      # ours: N_r; the paper updates η less often than Q (section 3.4)
+ars_steps: 4               # ours: N_R < N_Q as section 3.4 requires
+tau_min: 0.05              # ours: floor of the softmax temperature τ = ε (section 3.1), ε's own final value
+recompute_intrinsic: false # ours, a named deviation: true recomputes r_in with the current η at update time
+
+# ---- PER, prioritized replay (section 3.2; Schaul et al. 2016) ----
+per_alpha: 0.6             # ref: Schaul et al. 2016, proportional variant
+per_beta_start: 0.4        # ref: Schaul et al. 2016, annealed linearly to 1 over training
+per_eps: 0.00001           # ref: Schaul et al. 2016 "small positive constant"
+
+# ---- curriculum (section 3.3) ----
+curriculum_stages: [blank, rectangular, fishbone]  # paper section 4
+curriculum_eval_every: 100  # ours: N_e, episodes between stage evaluations
+curriculum_eval_tasks: 100  # paper Algorithm 1: 100 random test cases
+curriculum_threshold: 0.8   # paper section 3.3: 80% success
+
+# ---- baselines ----
+iddqn_weight: 0.1          # paper section 4.1: w ∈ {0.1, 0.3, 0.5}; ours: 0.1 default, as for ARS
+count_beta: 0.1            # ours: β of β/√N(s), the same scale as w·r_in so shaping terms are comparable
+eppe_weight: 0.1           # ours: total weight of EPPE's reward components, the same scale as w
+eppe_adapt_every: 50       # ours: episodes between EPPE weight and learning-rate adaptations
+eppe_adapt_rate: 0.5       # ours: step size of the multiplicative weight update
+
+# ---- pipeline (workflow/rules) ----
+seeds: [0, 1, 2]                       # ours: 3 seeds per configuration (README explains the intervals)
+sensitivity_weights: [0.1, 0.3, 0.5]   # paper section 4.1
+eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]
+rollout_episodes: 3                    # ours: episodes per rerun recording
+bootstrap_samples: 2000                # ours: resamples for the 95% bootstrap intervals
+smoothing_window: 100                  # ours: episodes in the moving average of the reward curves
+results_dir: results
+figures_dir: paper_figures

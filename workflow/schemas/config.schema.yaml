@@ -1,0 +1,69 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: CLARS reproduction config (workflow/config.yaml); every key is required.
+type: object
+additionalProperties: false
+definitions:
+  pos_int: {type: integer, minimum: 1}
+  nonneg_int: {type: integer, minimum: 0}
+  pos_num: {type: number, exclusiveMinimum: 0}
+  nonneg_num: {type: number, minimum: 0}
+  unit: {type: number, minimum: 0, maximum: 1}
+  layout: {type: string, pattern: "^[A-Za-z0-9_./-]+$"}
+properties:
+  grid_size: {type: integer, minimum: 4, maximum: 128}
+  collision_penalty: {$ref: "#/definitions/nonneg_num"}
+  goal_reward: {$ref: "#/definitions/pos_num"}
+  step_penalty: {$ref: "#/definitions/nonneg_num"}
+  max_steps: {$ref: "#/definitions/pos_int"}
+  episodes: {$ref: "#/definitions/pos_int"}
+  n_envs: {$ref: "#/definitions/pos_int"}
+  gamma: {type: number, exclusiveMinimum: 0, maximum: 1}
+  learning_rate: {$ref: "#/definitions/pos_num"}
+  batch_size: {$ref: "#/definitions/pos_int"}
+  buffer_size: {$ref: "#/definitions/pos_int"}
+  learning_starts: {$ref: "#/definitions/nonneg_int"}
+  update_every_episodes: {$ref: "#/definitions/pos_int"}
+  gradient_steps: {$ref: "#/definitions/pos_int"}
+  target_update_steps: {$ref: "#/definitions/pos_int"}
+  epsilon_start: {$ref: "#/definitions/unit"}
+  epsilon_end: {$ref: "#/definitions/unit"}
+  epsilon_fraction: {type: number, exclusiveMinimum: 0, maximum: 1}
+  max_grad_norm: {$ref: "#/definitions/pos_num"}
+  checkpoint_every: {$ref: "#/definitions/pos_int"}
+  final_eval_tasks: {$ref: "#/definitions/pos_int"}
+  train_map: {$ref: "#/definitions/layout"}
+  ars_weight: {$ref: "#/definitions/nonneg_num"}
+  ars_learning_rate: {$ref: "#/definitions/pos_num"}
+  critic_learning_rate: {$ref: "#/definitions/pos_num"}
+  ars_every_episodes: {$ref: "#/definitions/pos_int"}
+  ars_steps: {$ref: "#/definitions/pos_int"}
+  tau_min: {$ref: "#/definitions/pos_num"}
+  recompute_intrinsic: {type: boolean}
+  per_alpha: {$ref: "#/definitions/unit"}
+  per_beta_start: {$ref: "#/definitions/unit"}
+  per_eps: {$ref: "#/definitions/pos_num"}
+  curriculum_stages: {type: array, minItems: 1, items: {$ref: "#/definitions/layout"}}
+  curriculum_eval_every: {$ref: "#/definitions/pos_int"}
+  curriculum_eval_tasks: {$ref: "#/definitions/pos_int"}
+  curriculum_threshold: {$ref: "#/definitions/unit"}
+  iddqn_weight: {$ref: "#/definitions/nonneg_num"}
+  count_beta: {$ref: "#/definitions/nonneg_num"}
+  eppe_weight: {$ref: "#/definitions/nonneg_num"}
+  eppe_adapt_every: {$ref: "#/definitions/pos_int"}
+  eppe_adapt_rate: {$ref: "#/definitions/nonneg_num"}
+  seeds: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/nonneg_int"}}
+  sensitivity_weights: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/nonneg_num"}}
+  eval_layouts: {type: array, minItems: 1, items: {$ref: "#/definitions/layout"}}
+  rollout_episodes: {$ref: "#/definitions/pos_int"}
+  bootstrap_samples: {$ref: "#/definitions/pos_int"}
+  smoothing_window: {$ref: "#/definitions/pos_int"}
+  results_dir: {type: string, minLength: 1}
+  figures_dir: {type: string, minLength: 1}
+required: [grid_size, collision_penalty, goal_reward, step_penalty, max_steps, episodes, n_envs, gamma,
+  learning_rate, batch_size, buffer_size, learning_starts, update_every_episodes, gradient_steps,
+  target_update_steps, epsilon_start, epsilon_end, epsilon_fraction, max_grad_norm, checkpoint_every,
+  final_eval_tasks, train_map, ars_weight, ars_learning_rate, critic_learning_rate, ars_every_episodes,
+  ars_steps, tau_min, recompute_intrinsic, per_alpha, per_beta_start, per_eps, curriculum_stages,
+  curriculum_eval_every, curriculum_eval_tasks, curriculum_threshold, iddqn_weight, count_beta,
+  eppe_weight, eppe_adapt_every, eppe_adapt_rate, seeds, sensitivity_weights, eval_layouts,
+  rollout_episodes, bootstrap_samples, smoothing_window, results_dir, figures_dir]
