@@ -65,20 +65,35 @@ class Switches:
         return "clars_dqn" + "".join(f"_no_{part}" for part in off)
 
 
-def meta_gradient_loss(r_eta, q_net, critic, batch: dict, tau: float):
-    """The negative of equation (13)'s objective: minimising it ascends the meta-gradient in η."""
+def meta_gradient_loss(r_eta, q_net, value: torch.Tensor, batch: dict, tau: float):
+    """The negative of equation (13)'s objective: minimising it ascends the meta-gradient in η.
+
+    ``value`` is the critic's V(s) on the batch; it enters detached, so Q and V stay fixed."""
     with torch.no_grad():
         policy = F.softmax(q_net(batch["obs"]) / tau, dim=1)  # π_τ(·|s)
-        advantage = batch["g_ex"] - critic(batch["obs"]).squeeze(1)  # G_ex(s, a) − V(s)
+    advantage = batch["g_ex"] - value.detach()  # G_ex(s, a) − V(s)
     r_in = r_eta(batch["obs"])  # r_η(s, ·)
     action = batch["action"][:, None]
     centred = r_in.gather(1, action).squeeze(1) - (policy * r_in).sum(1)  # r_η(s,a) − E_π[r_η(s,b)]
     return -(policy.gather(1, action).squeeze(1) * advantage * centred).mean()
 
 
-def critic_loss(critic, batch: dict):
+def critic_loss(value: torch.Tensor, batch: dict):
     """Equation (16): smooth L1 between V(s) and the extrinsic return-to-go."""
-    return F.smooth_l1_loss(critic(batch["obs"]).squeeze(1), batch["g_ex"])
+    return F.smooth_l1_loss(value, batch["g_ex"])
+
+
+def intrinsic_reward_network(size: int) -> GridCNN:
+    """r_η: the shared CNN, tanh-bounded, with its output layer starting at zero.
+
+    The gradient of (13) with respect to r_η(s, ·) sums to zero over the actions, so it only moves
+    the intrinsic rewards of a state relative to each other. A zero start therefore keeps r_in
+    centred instead of leaving a random constant per step, which would pay the agent for staying
+    alive (a positive constant larger than λ3 makes reaching the goal a loss)."""
+    net = GridCNN(size, size, 4, bound=True)
+    torch.nn.init.zeros_(net.head[-1].weight)
+    torch.nn.init.zeros_(net.head[-1].bias)
+    return net
 
 
 def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches: Switches = Switches()) -> dict:
@@ -93,7 +108,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     optimizer = torch.optim.Adam(q_net.parameters(), lr=cfg["learning_rate"])
     nets = {"q": q_net, "target": target_net}
     if switches.ars:
-        r_eta = GridCNN(size, size, 4, bound=True)
+        r_eta = intrinsic_reward_network(size)
         critic = GridCNN(size, size, 1)
         eta_optimizer = torch.optim.Adam(r_eta.parameters(), lr=cfg["ars_learning_rate"])
         critic_optimizer = torch.optim.Adam(critic.parameters(), lr=cfg["critic_learning_rate"])
@@ -175,9 +190,10 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                     _, sample = uniform_sample(cfg["batch_size"])
                     batch = batch_tensors(sample, obstacles)
                     with timers("ars"):
-                        loss_eta = meta_gradient_loss(r_eta, q_net, critic, batch, tau)
+                        value = critic(batch["obs"]).squeeze(1)  # one forward serves (13) and (16)
+                        loss_eta = meta_gradient_loss(r_eta, q_net, value, batch, tau)
                         gradient_step(eta_optimizer, loss_eta, cfg["max_grad_norm"])
-                        loss_v = critic_loss(critic, batch)
+                        loss_v = critic_loss(value, batch)
                         gradient_step(critic_optimizer, loss_v, cfg["max_grad_norm"])
                 losses["loss_eta"] = check_finite(loss_eta.item(), "loss_eta", episode, run.out)
                 losses["loss_critic"] = check_finite(loss_v.item(), "loss_critic", episode, run.out)
@@ -206,7 +222,8 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                 state.update(eta_optimizer=eta_optimizer.state_dict(), critic_optimizer=critic_optimizer.state_dict())
             run.save_checkpoint(state, rng)
 
-    summary = final_summary(switches.name, cfg, seed, q_net, curriculum.stage, timers, nets=nets,
+    [train_map] = load_stages([cfg["train_map"]], size)  # judged on fishbone, like the baselines
+    summary = final_summary(switches.name, cfg, seed, q_net, train_map, timers, nets=nets,
                             episodes=episode, grad_steps=grad_steps, stage_changes=curriculum.changes,
                             switches={"ars": switches.ars, "per": switches.per, "cl": switches.cl})
     run.finish({k: v for k, v in nets.items() if k in ("q", "r_eta")}, summary)

@@ -24,7 +24,7 @@ from tqdm import tqdm
 from clars.env import Rewards, VecGridPath
 from clars.errors import ClarsError
 from clars.io import atomic_path, write_json
-from clars.mapfile import load_map
+from clars.mapfile import MAPS_DIR, load_map
 from clars.nets import build_labels
 
 METRICS, SUMMARY, MODEL, CHECKPOINT = "metrics.jsonl", "summary.json", "model.safetensors", "checkpoint.pt"
@@ -98,15 +98,21 @@ class Stage:
     map_id: int
     name: str
     blocked: np.ndarray
+    path: Path  # the .map file; its fixed tasks are <stem>.tasks.csv beside it
+
+    @property
+    def tasks_path(self) -> Path:
+        return self.path.with_name(f"{self.path.stem}.tasks.csv")
 
 
 def load_stages(names, grid_size: int) -> list[Stage]:
     stages = []
     for i, name in enumerate(names):
         label, blocked = load_map(name)
+        path = Path(name) if str(name).endswith(".map") or "/" in str(name) else MAPS_DIR / f"{name}.map"
         if blocked.shape != (grid_size, grid_size):
-            raise ClarsError(f"{name}: map is {blocked.shape[0]}x{blocked.shape[1]}, config grid_size is {grid_size}")
-        stages.append(Stage(i, label, blocked))
+            raise ClarsError(f"{path}: map is {blocked.shape[0]}x{blocked.shape[1]}, config grid_size is {grid_size}")
+        stages.append(Stage(i, label, blocked, path))
     return stages
 
 

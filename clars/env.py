@@ -86,7 +86,7 @@ class TaskSampler:
 
 def validate_task(blocked: np.ndarray, start, goal) -> tuple[np.ndarray, np.ndarray]:
     """Check a fixed task: both cells on the map, free, distinct and connected."""
-    start, goal = np.asarray(start, dtype=np.int16), np.asarray(goal, dtype=np.int16)
+    start, goal = np.array(start, dtype=np.int16), np.array(goal, dtype=np.int16)  # copies, never views
     height, width = blocked.shape
     for name, cell in (("start", start), ("goal", goal)):
         if cell.shape != (2,) or not (0 <= cell[0] < height and 0 <= cell[1] < width):

@@ -1,46 +1,54 @@
 """The eight warehouse layouts, rasterized on an n x n grid, and their fixed evaluation task sets.
 
 The paper (Section 4) trains on three layouts "following the design in [25]" and tests on five
-unseen ones "following the setup in [26]", but gives neither drawings nor sizes. We rasterize the
-published aisle geometry of those designs. Racks are obstacle cells, aisles are free cells one
-cell wide (two for a few main aisles), and the pickup-and-deposit (P&D) point that these designs
-are built around sits at the bottom centre. Diagonal aisles become 4-connected staircases, since
-the agent moves only up, down, left and right.
+unseen ones "following the setup in [26]", but gives neither drawings nor sizes, and the text we
+have lacks its reference list; we take [25] to be Gue & Meller and [26] Öztürkoğlu, Gue & Meller
+(below), the designs whose names the paper uses. We rasterize their published aisle geometry:
+racks are obstacle cells two cells thick, aisles are free cells one cell wide (two for the
+sparse rectangular layout and the chevron's central aisle), and the pickup-and-deposit (P&D)
+point that these designs are built around sits at the bottom centre. Every layout but the
+diagonal one is mirror symmetric about the vertical centre line. Diagonal aisles become
+4-connected staircases, since the agent moves only up, down, left and right.
 
-Training curriculum (Gue & Meller, "Aisle configurations for unit-load warehouses", IIE
-Transactions 41(3), 2009; the paper's ref [25]):
+Training curriculum, after K. R. Gue and R. D. Meller, "Aisle configurations for unit-load
+warehouses", IIE Transactions 41(3), 2009 (the traditional design, Flying-V and Fishbone):
 
 - ``blank``: no obstacles (curriculum stage 1).
-- ``rectangular``: the traditional design: parallel vertical racks two cells thick with aisles
-  two cells wide between them, and cross aisles along the front (bottom) and the back (top).
-  The wide aisles keep the obstacles "regularly distributed and sparsely placed" (stage 2).
-- ``fishbone``: Gue & Meller's fishbone: two diagonal cross aisles rise in a V from the P&D point
-  to the top corners; below them the picking aisles are horizontal, above them vertical. Racks
-  two cells thick, aisles one cell wide: dense, with narrow and bent passages (stage 3).
+- ``rectangular``: the traditional design: parallel vertical racks with aisles between them and
+  cross aisles along the front (bottom) and the back (top). Aisles are two cells wide here, so
+  the obstacles are "regularly distributed and sparsely placed" as stage 2 asks.
+- ``fishbone``: two diagonal cross aisles rise in a V from the P&D point to the top corners;
+  below them the picking aisles are horizontal, above them vertical; one-cell aisles that end at
+  the walls: dense, with narrow and bent passages, as stage 3 asks.
 
-Unseen layouts (the paper's ref [26]: Öztürkoğlu, Gue & Meller, "Optimal unit-load warehouse
-designs for single-command operations", IIE Transactions 44(6), 2012, and the non-traditional
-aisle designs it compares against):
+Unseen layouts, after Ö. Öztürkoğlu, K. R. Gue and R. D. Meller, "Optimal unit-load warehouse
+designs for single-command operations", IIE Transactions 44(6), 2012 (Chevron, Leaf) and the
+non-traditional designs that line of work compares (Flying-V, diagonal and discrete cross aisles):
 
-- ``chevron``: one vertical cross aisle (two cells wide) from the P&D point to the back, picking
-  aisles at 45 degrees on the right and 135 degrees on the left, rising away from the centre, and
-  a front aisle that serves the lower corners.
+- ``chevron``: "a single, vertical cross aisle and picking aisles at angles 45 and 135 degrees":
+  a two-cell central aisle from the P&D point to the back, and 45-degree picking aisles rising
+  away from it on both sides. A front aisle serves the two lower corners, which no aisle from
+  the centre reaches.
 - ``discrete_cross_aisle``: a traditional layout (vertical picking aisles, front and back cross
-  aisles) whose cross aisle is not a continuous line but short gaps cut through the racks, each
-  rack's gap higher the farther the rack is from the P&D point, so that together the gaps trace a
-  V from the P&D point towards the top corners.
+  aisles) whose cross aisle is not a continuous line but one short gap cut through each inner
+  rack, the gaps higher the farther the rack is from the P&D point, so that together they trace
+  a V from the P&D point towards the top corners.
 - ``diagonal_cross_aisle``: the same traditional layout with one straight diagonal cross aisle
   cut through all racks, from the bottom-left corner to the top-right corner.
-- ``flying_v``: Gue & Meller's Flying-V: vertical picking aisles, a front aisle, and a V-shaped
-  cross aisle rising from the P&D point to both sides, reaching the side walls about a third of
-  the way down from the back.
-- ``leaf``: like fishbone, two cross aisles in a V from the P&D point, but steeper (they reach
-  the back a quarter of the width in from the sides); vertical picking aisles between them,
-  picking aisles at 45 degrees rising outward on the left and right, and a front aisle.
+- ``flying_v``: vertical picking aisles up to the back wall, a front aisle, and a V-shaped cross
+  aisle rising from the P&D point to both side walls, which it meets a third of the way down
+  from the back. (Gue & Meller's optimal V is slightly bent; at 20x20 a straight V is what fits.)
+- ``leaf``: like fishbone, two cross aisles in a V from the P&D point, but "steeper than in a
+  Fishbone design" (they reach the back a fifth of the width in from the sides); vertical
+  picking aisles between them; outside them the source says only that the picking aisles are
+  "at an angle that reduces expected travel": we use 45 degrees, rising outward, and a front
+  aisle for the lower corners.
 
-Every layout's free space is one 4-connected region: a rasterization can cut off a pocket (a
-short aisle end no aisle reaches), and :func:`_keep_largest_region` fills such pockets with rack,
-deterministically. ``maps/`` holds the 20x20 maps (``DEFAULT_SIZE``) written by :func:`write_all`.
+Every layout's free space must be one 4-connected region: a rasterization could cut off a pocket
+(an aisle end no other aisle reaches), and :func:`_keep_largest_region` fills such pockets with
+rack, deterministically (at the sizes we tried, 8 to 64, none needs it). Obstacle density grows
+blank < rectangular < fishbone for n >= 11. ``maps/`` holds the 20x20 maps (``DEFAULT_SIZE``)
+written by :func:`write_all`; ``paper_figures/layouts.png`` shows them (:func:`plot_layouts`).
 """
 
 from __future__ import annotations
@@ -74,11 +82,11 @@ def _walk(r0: int, c0: int, r1: int, c1: int) -> list[tuple[int, int]]:
     r, c = r0, c0
     dr, dc = r1 - r0, c1 - c0
     sr, sc = (dr > 0) - (dr < 0), (dc > 0) - (dc < 0)
-    while (r, c) != (r1, c1):
-        # Distance to the line through the end points is |cross product|; compare the two steps.
-        def off(rr, cc):
-            return abs((rr - r0) * dc - (cc - c0) * dr)
 
+    def off(rr, cc):  # proportional to the distance from (rr, cc) to the line: |cross product|
+        return abs((rr - r0) * dc - (cc - c0) * dr)
+
+    while (r, c) != (r1, c1):
         if c == c1 or (r != r1 and off(r + sr, c) <= off(r, c + sc)):
             r += sr
         else:
@@ -207,7 +215,7 @@ def discrete_cross_aisle(n: int = DEFAULT_SIZE) -> np.ndarray:
     # the gaps step up evenly from 5 rows above the front (centre rack) to 4 rows below the back
     # (outermost inner racks), like a V cross aisle broken into pieces.
     edges = np.flatnonzero(np.diff(np.concatenate([[0], racks.astype(int), [0]])))
-    inner = [(a, b) for a, b in zip(edges[::2], edges[1::2]) if a > 0 and b < n]
+    inner = [(a, b) for a, b in zip(edges[::2], edges[1::2], strict=True) if a > 0 and b < n]
     k = _from_centre(n)
     steps = sorted({int(k[a:b].min()) for a, b in inner})  # distinct distances from the centre
     low, high = n - 5, 4
@@ -310,8 +318,9 @@ def make_tasks(blocked: np.ndarray, n: int, rng: np.random.Generator) -> np.ndar
     return np.array(tasks, dtype=np.int64).reshape(n, 5)
 
 
-def write_all(maps_dir=mapfile.MAPS_DIR, size: int = DEFAULT_SIZE, n_tasks: int = N_TASKS,
-              seed: int = TASK_SEED) -> dict[str, np.ndarray]:
+def write_all(
+    maps_dir=mapfile.MAPS_DIR, size: int = DEFAULT_SIZE, n_tasks: int = N_TASKS, seed: int = TASK_SEED
+) -> dict[str, np.ndarray]:
     """Write ``<layout>.map`` and ``<layout>.tasks.csv`` for every layout; return the maps.
 
     The same arguments give the same bytes on every run: the maps are pure functions of ``size``
@@ -329,8 +338,7 @@ def write_all(maps_dir=mapfile.MAPS_DIR, size: int = DEFAULT_SIZE, n_tasks: int 
     return maps
 
 
-def plot_layouts(path=FIGURE_PATH, maps: dict[str, np.ndarray] | None = None,
-                 size: int = DEFAULT_SIZE) -> None:
+def plot_layouts(path=FIGURE_PATH, maps: dict[str, np.ndarray] | None = None, size: int = DEFAULT_SIZE) -> None:
     """Draw the eight layouts in a 2x4 grid of titled panels (racks dark) and save as PNG."""
     import matplotlib
 
@@ -341,9 +349,9 @@ def plot_layouts(path=FIGURE_PATH, maps: dict[str, np.ndarray] | None = None,
     from clars.io import atomic_path
 
     maps = maps if maps is not None else {name: make(size) for name, make in LAYOUTS.items()}
-    fig, axes = plt.subplots(2, 4, figsize=(13, 7))
+    fig, axes = plt.subplots(2, 4, figsize=(13, 7.4), layout="constrained")
     cmap = ListedColormap(["#ffffff", "#3b4252"])
-    for ax, (name, blocked) in zip(axes.flat, maps.items()):
+    for ax, (name, blocked) in zip(axes.flat, maps.items(), strict=True):
         h, w = blocked.shape
         ax.imshow(blocked, cmap=cmap, vmin=0, vmax=1, interpolation="nearest")
         # Thin cell borders make single-cell aisles and staircases readable.
@@ -355,7 +363,6 @@ def plot_layouts(path=FIGURE_PATH, maps: dict[str, np.ndarray] | None = None,
         stage = "training" if name in TRAINING else "unseen"
         ax.set_title(f"{TITLES[name]} ({stage})\n{h}x{w}, {int(blocked.sum())} rack cells", fontsize=10)
     fig.suptitle("Warehouse layouts (dark: racks, white: aisles, triangle: P&D point)")
-    fig.tight_layout()
     with atomic_path(path) as tmp:
         # No "Software" stamp: the PNG bytes then depend only on the maps and matplotlib.
         fig.savefig(tmp, format="png", dpi=110, metadata={"Software": None})
@@ -379,8 +386,7 @@ def cli_maps(args) -> int:
     maps = write_all(out, size=size)
     plot_layouts(figure, maps)
     for name, blocked in maps.items():
-        print(f"{out / (name + '.map')}: {blocked.shape[0]}x{blocked.shape[1]}, "
-              f"{int((~blocked).sum())} free cells")
+        print(f"{out / (name + '.map')}: {blocked.shape[0]}x{blocked.shape[1]}, {int((~blocked).sum())} free cells")
     print(f"{figure}: written")
     return 0
 

@@ -55,11 +55,11 @@ def _read_lines(path) -> list[str]:
         raise _fail(path, None, "no such file") from None
     except OSError as e:
         raise _fail(path, None, f"cannot read: {e.strerror or e}") from None
-    # latin-1 maps every byte to one character, so decoding never fails and a stray byte is
-    # reported as an unknown character on its own line instead of as a UnicodeDecodeError.
-    # Split on "\n" only: str.splitlines would also split on \x0b, \x1c, \x85, ... and shift
-    # every line number after them.
-    return [line.rstrip() for line in data.decode("latin-1").split("\n")]
+    # surrogateescape turns a byte that is not UTF-8 into a lone surrogate instead of raising
+    # UnicodeDecodeError, so it is reported as an unknown character on its own line. Split on
+    # "\n" only: str.splitlines would also split on \x0b, \x1c, \u2028, ... and shift every line
+    # number after them.
+    return [line.rstrip() for line in data.decode("utf-8", "surrogateescape").split("\n")]
 
 
 def _parse_header(path, lines: list[str]) -> tuple[int, int]:
@@ -74,9 +74,7 @@ def _parse_header(path, lines: list[str]) -> tuple[int, int]:
         words = lines[lineno - 1].split()
         ok = len(words) == 2 and words[0] in ("height", "width") and words[0] not in sizes
         if not ok or not (words[1].isascii() and words[1].isdigit()) or int(words[1]) == 0:
-            raise _fail(
-                path, lineno, f"expected 'height H' and 'width W' (H, W > 0), found {lines[lineno - 1][:40]!r}"
-            )
+            raise _fail(path, lineno, f"expected 'height H' and 'width W' (H, W > 0), found {lines[lineno - 1][:40]!r}")
         sizes[words[0]] = int(words[1])
     if lines[3].strip() != "map":
         raise _fail(path, 4, f"expected 'map', found {lines[3][:40]!r}")
@@ -103,9 +101,7 @@ def read_map(path, require_connected: bool = True) -> np.ndarray:
             raise _fail(path, HEADER_LINES + 1 + i, f"unknown character {bad!r} in column {col + 1}")
     for i, row in enumerate(rows):
         if len(row) != len(rows[0]):
-            raise _fail(
-                path, HEADER_LINES + 1 + i, f"row has {len(row)} cells, the first row has {len(rows[0])}"
-            )
+            raise _fail(path, HEADER_LINES + 1 + i, f"row has {len(row)} cells, the first row has {len(rows[0])}")
     if len(rows) != height:
         line = HEADER_LINES + len(rows) if rows else HEADER_LINES
         raise _fail(path, line, f"header says height {height} but the map has {len(rows)} rows")

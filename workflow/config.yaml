@@ -14,7 +14,7 @@ max_steps: 100             # ours: 5 × grid_size; longer than any optimal path 
 # ---- shared by every method (section 4: "the same network architecture and hyperparameters") ----
 episodes: 3000             # ours: training episodes per run, sized for the 120-minute default pipeline on 2 cores
 n_envs: 16                 # ours: copies of the map stepped together; acting is one forward pass for all of them
-gamma: 0.99                # ref: CleanRL dqn.py default discount
+gamma: 0.95                # ours: at 0.99 the action gaps (≈1−γ²) drown in approximation error: a 5×5 blank map reached SR 0.37 vs 0.95 at γ=0.95
 learning_rate: 0.0005      # ours: Adam step size of the Q-network, fast enough for the short default budget
 batch_size: 64             # ref: CleanRL dqn.py uses 128; ours 64, the batch the cost figures in DESIGN.md assume
 buffer_size: 50000         # ours: holds the last ~1500 episodes of a run at typical lengths
@@ -34,8 +34,8 @@ train_map: fishbone        # paper section 4: the baselines (and the last curric
 ars_weight: 0.1            # paper section 4.1: w ∈ {0.1, 0.3, 0.5} studied; ours: 0.1 as the default
 ars_learning_rate: 0.0001  # ours: α_η, below the Q-network's so the shaping moves slower than the policy
 critic_learning_rate: 0.0005  # ours: same as the Q-network
-ars_every_episodes: 2      # ours: N_r; the paper updates η less often than Q (section 3.4)
-ars_steps: 4               # ours: N_R < N_Q as section 3.4 requires
+ars_every_episodes: 4      # ours: N_r; the paper updates η less often than Q (section 3.4)
+ars_steps: 2               # ours: N_R < N_Q as section 3.4 requires; with N_r, one ARS step per 16 Q steps
 tau_min: 0.05              # ours: floor of the softmax temperature τ = ε (section 3.1), ε's own final value
 recompute_intrinsic: false # ours, a named deviation: true recomputes r_in with the current η at update time
 
