@@ -84,6 +84,8 @@ class AdaptiveComponents:
         return (components(episode, self.crowding) @ self.weights).astype(np.float32)
 
     def after_episode(self, episode, optimizer) -> dict:
+        """Record the episode; adapt when the window is full. Logs the weights and learning rate
+        the next episodes use."""
         i = self.filled
         self.sums[i] = components(episode, self.crowding).sum(axis=0)
         self.returns[i], self.success[i] = episode.reward.sum(), episode.success
@@ -109,7 +111,7 @@ class AdaptiveComponents:
     def load_state_dict(self, state: dict):
         self.share = np.array(state["share"], np.float64)
         self.sums[:], self.returns[:], self.success[:] = state["sums"], state["returns"], state["success"]
-        self.lr = float(state["lr"])
+        self.filled, self.lr = int(state["filled"]), float(state["lr"])
         # The optimizer's own checkpoint restores its learning rate; ours is only for the log.
 
 

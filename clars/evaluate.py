@@ -38,7 +38,7 @@ class Rollouts:
     q_values: list | None = None  # per task: (length, 4) Q(s, ·) at each step
 
 
-def run_greedy(q_net, blocked, starts, goals, max_steps: int, rewards: Rewards = Rewards(),  # noqa: B008 - frozen
+def run_greedy(q_net, blocked, starts, goals, max_steps: int, rewards: Rewards = Rewards(),  # noqa: B008 - immutable
                keep_steps: bool = False) -> Rollouts:
     """Run the greedy policy of ``q_net`` on every (start, goal) task at once."""
     starts, goals = np.asarray(starts, np.int16), np.asarray(goals, np.int16)
@@ -104,6 +104,10 @@ def _run_file(checkpoint_dir, name: str) -> Path:
     return path
 
 
+# What evaluation reads from a run's config: the network's grid, the episode limit, the rewards.
+_CONFIG_KEYS = ("grid_size", "max_steps", "collision_penalty", "goal_reward", "step_penalty")
+
+
 def read_summary(checkpoint_dir) -> dict:
     """The run's ``summary.json``, checked for the keys evaluation needs."""
     path = _run_file(checkpoint_dir, SUMMARY)
@@ -119,8 +123,6 @@ def read_summary(checkpoint_dir) -> dict:
         raise CheckpointError(f"{path}: config lacks {', '.join(missing)} (not a clars run summary)")
     return summary
 
-
-_CONFIG_KEYS = ("grid_size", "max_steps", "collision_penalty", "goal_reward", "step_penalty")
 
 
 def _read_model(checkpoint_dir) -> tuple[Path, dict, dict]:

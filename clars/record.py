@@ -140,16 +140,20 @@ def _log_episode(rec, k: int, blocked, start, goal, path, q, r_in, actions, step
         else:
             rec.log(f"{root}/log", rr.TextLog(outcome, level="INFO"))
 
-    # The per-step scalars as columns: one call per series instead of one per step.
-    steps = [rr.TimeColumn("step", sequence=np.arange(T))]
-    series = [("q", q)] + ([("r_in", r_in)] if r_in is not None else [])
-    for group, values in series:
+    groups = [("q", q)] + ([("r_in", r_in)] if r_in is not None else [])
+    for group, values in groups:
         for a, name in enumerate(ACTION_NAMES):
-            entity = f"{root}/{group}/{name}"
-            rec.log(entity, rr.SeriesLines(colors=ACTION_COLORS[a], names=name), static=True)
-            rec.send_columns(entity, indexes=steps, columns=rr.Scalars.columns(scalars=values[:, a].astype(np.float64)))
-    rec.log(f"{root}/reward", rr.SeriesLines(colors=[100, 100, 100], names="r_ex"), static=True)
-    rec.send_columns(f"{root}/reward", indexes=steps, columns=rr.Scalars.columns(scalars=step_rewards.astype(np.float64)))
+            _series(rec, f"{root}/{group}/{name}", values[:, a], ACTION_COLORS[a], name)
+    _series(rec, f"{root}/reward", step_rewards, [100, 100, 100], "r_ex")
+
+
+def _series(rec, entity: str, values: np.ndarray, color, name: str):
+    """A scalar series over steps 0 … T-1, sent as one column instead of one log call per step."""
+    import rerun as rr
+
+    rec.log(entity, rr.SeriesLines(colors=color, names=name), static=True)
+    rec.send_columns(entity, indexes=[rr.TimeColumn("step", sequence=np.arange(len(values)))],
+                     columns=rr.Scalars.columns(scalars=np.asarray(values, np.float64)))
 
 
 def record(checkpoint_dir, map, episodes: int, seed: int, out_path) -> list[dict]:  # noqa: A002

@@ -52,7 +52,7 @@ curriculum_threshold: 0.8   # paper section 3.3: 80% success
 
 # ---- baselines ----
 iddqn_weight: 0.1          # paper section 4.1: w ∈ {0.1, 0.3, 0.5}; ours: 0.1 default, as for ARS
-count_beta: 0.1            # ours: β of β/√N(s), the same scale as w·r_in so shaping terms are comparable
+count_beta: 0.01           # ours: β of β/√N(s) equal to λ3: a larger bonus pays the agent for wandering (a first visit would out-earn the step penalty)
 eppe_weight: 0.1           # ours: total weight of EPPE's reward components, the same scale as w
 eppe_adapt_every: 50       # ours: episodes between EPPE weight and learning-rate adaptations
 eppe_adapt_rate: 0.5       # ours: step size of the multiplicative weight update

@@ -1,0 +1,50 @@
+"""CLARS-DQN reproduction pipeline: train every configuration of the paper's experiments, evaluate
+each model on the training and the unseen layouts, record rollouts, and derive the paper's tables,
+figures and a verdict on each of its claims.
+
+    snakemake                                              # the pinned run (workflow/profiles/default)
+    snakemake -n                                           # what is left to do
+    snakemake --workflow-profile workflow/profiles/smoke   # a few minutes, into build/smoke/
+    snakemake verify                                       # re-derive tables and claims, diff them
+
+The data flow and the layout of results/ are in README.md; the rules are in workflow/rules/.
+"""
+
+import sys
+from pathlib import Path
+
+from snakemake.utils import min_version, validate
+
+min_version("9.0")
+
+sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "scripts"))
+import pipeline  # noqa: E402  (workflow/scripts/pipeline.py: run ids, roles, clars train arguments)
+
+
+configfile: "workflow/config.yaml"
+
+
+pipeline.retype_cli_lists(config)
+validate(config, "workflow/schemas/config.schema.yaml")
+
+
+include: "workflow/rules/common.smk"
+
+
+wildcard_constraints:
+    run_id="|".join(map(re.escape, RUNS)),
+    seed=r"\d+",
+    layout=r"[A-Za-z0-9_]+",
+    method="|".join(MAIN),
+    figure="|".join(pipeline.FIGURES),
+
+
+include: "workflow/rules/train.smk"
+include: "workflow/rules/evaluate.smk"
+include: "workflow/rules/report.smk"
+
+
+rule all:
+    default_target: True
+    input:
+        ALL_OUTPUTS,

@@ -1,0 +1,117 @@
+# From per-run outputs to the paper's tables, figures and claims, plus provenance and `verify`.
+# The scripts are plain command-line programs (python workflow/scripts/<name>.py --help) whose
+# work is done by importable functions, tested in tests/test_workflow.py.
+
+ALL_SUMMARIES = summaries(RUNS.values())
+ALL_EVALS = evals(RUNS.values())
+ALL_METRICS = metrics(RUNS.values())
+ARS_SENSITIVITY = list(SENSITIVITY["ars_dqn"].values())
+FIRST_SEED_MODELS = {run.id: run_files(run.id, ROLLOUT_SEED, "model.safetensors", "summary.json")
+                     for run in RUNS.values()}
+
+VERIFY_DIR = "build/verify/" + re.sub(r"[^A-Za-z0-9_.-]+", "_", R)  # re-derived files, for a look after a diff
+
+FIGURE_INPUTS = {
+    "fig2_rewards": metrics(MAIN.values()) + summaries(MAIN.values()),
+    "fig2_rewards_total": metrics(MAIN.values()) + summaries(MAIN.values()),
+    "fig3_weight_sensitivity": metrics(r for by_w in SENSITIVITY.values() for r in by_w.values()),
+    "fig4_ablation": metrics(ABLATION.values()) + summaries(ABLATION.values()),
+    "fig_w_r_in": metrics(ARS_SENSITIVITY),
+    "fig_intrinsic_reward": [f for run in [ABLATION["full"], *ARS_SENSITIVITY] for f in FIRST_SEED_MODELS[run.id]]
+    + [pipeline.map_file(config["train_map"]), pipeline.tasks_file(config["train_map"])],
+    "fig_trajectories": [f for run in MAIN.values() for f in FIRST_SEED_MODELS[run.id]]
+    + [pipeline.tasks_file(layout) for layout in pipeline.unseen_layouts(config)],
+}
+
+
+rule effective_config:
+    """The config this pipeline ran with, after profile and command-line overrides: what the
+    tables, figures and claims read, and what `verify` re-derives them with."""
+    output:
+        f"{R}/config.yaml",
+    params:
+        config=pipeline.config_json(config),
+    log:
+        f"{R}/logs/effective_config.log",
+    shell:
+        "python workflow/scripts/write_config.py --json {params.config:q} --out {output} > {log} 2>&1"
+
+
+rule tables:
+    input:
+        config=f"{R}/config.yaml",
+        runs=ALL_SUMMARIES + ALL_EVALS + ALL_METRICS,
+    output:
+        TABLE_FILES,
+    params:
+        results=R,
+        out=f"{R}/tables",
+    log:
+        f"{R}/logs/tables.log",
+    shell:
+        "python workflow/scripts/tables.py --results {params.results} --config {input.config} --out {params.out}"
+        " > {log} 2>&1"
+
+
+rule claims:
+    input:
+        config=f"{R}/config.yaml",
+        runs=ALL_SUMMARIES + ALL_EVALS + ALL_METRICS,
+    output:
+        claims=f"{R}/CLAIMS.md",
+        csv=f"{R}/tables/claims.csv",
+    params:
+        results=R,
+    log:
+        f"{R}/logs/claims.log",
+    shell:
+        "python workflow/scripts/claims.py --results {params.results} --config {input.config}"
+        " --out {output.claims} --csv {output.csv} > {log} 2>&1"
+
+
+rule figure:
+    input:
+        config=f"{R}/config.yaml",
+        runs=lambda wc: FIGURE_INPUTS[wc.figure],
+    output:
+        png=f"{F}/{{figure}}.png",
+        pdf=f"{F}/{{figure}}.pdf",
+    params:
+        results=R,
+        out=F,
+    log:
+        f"{R}/logs/figures/{{figure}}.log",
+    shell:
+        "python workflow/scripts/figures.py {wildcards.figure} --results {params.results} --config {input.config}"
+        " --out {params.out} > {log} 2>&1"
+
+
+rule provenance:
+    """Where the pinned numbers come from: commit, config hash, versions, machine, and the wall
+    time of every job (from the benchmark files)."""
+    input:
+        config=f"{R}/config.yaml",
+        summaries=ALL_SUMMARIES,
+        benchmarks=TRAIN_BENCHMARKS + EVAL_BENCHMARKS,
+    output:
+        f"{R}/PROVENANCE.json",
+    params:
+        results=R,
+    log:
+        f"{R}/logs/provenance.log",
+    shell:
+        "python workflow/scripts/provenance.py --results {params.results} --config {input.config} --out {output}"
+        " > {log} 2>&1"
+
+
+rule verify:
+    """Re-derive the tables and CLAIMS.md from the per-run outputs into build/verify/ and compare
+    them with the ones in the results folder; fails on any difference. Reads the files directly
+    (no inputs), so it never trains or evaluates anything."""
+    params:
+        results=R,
+        tmp=VERIFY_DIR,
+    log:
+        f"{VERIFY_DIR}.log",
+    shell:
+        "python workflow/scripts/verify.py --results {params.results} --tmp {params.tmp} 2>&1 | tee {log}"

@@ -1,0 +1,183 @@
+"""Reading a results folder, and the statistics every table, figure and claim uses.
+
+Each number of the paper's tables becomes one value per seed (a run's own measurement); we report
+the mean over seeds with a 95% percentile bootstrap interval: resample the seeds with replacement
+``bootstrap_samples`` times from a fixed seed (`BOOTSTRAP_SEED`), take the mean of each resample,
+and keep the 2.5th and 97.5th percentiles. A statistic of several groups (a difference between two
+methods, a ratio) resamples each group's seeds independently: the runs of two methods with the same
+seed share nothing but the seed's number.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pipeline import read_yaml
+
+BOOTSTRAP_SEED = 0  # fixed: the same results folder always gives the same intervals
+LEVEL = 0.95
+
+
+class ResultsError(ValueError):
+    """A results folder that lacks a file the tables need, or holds one that is malformed."""
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """A mean over seeds, its bootstrap interval, and the per-seed values it came from."""
+
+    mean: float
+    lo: float
+    hi: float
+    values: tuple[float, ...] = ()
+    seeds: tuple[int, ...] = ()
+
+    @property
+    def n(self) -> int:
+        return len(self.values)
+
+
+def bootstrap(groups, statistic=None, n_boot: int = 2000, seed: int = BOOTSTRAP_SEED) -> Estimate:
+    """The point value and 95% percentile interval of ``statistic(*group means)``.
+
+    ``groups`` is a list of 1-D arrays of per-seed values (one array: the plain mean and its
+    interval). ``statistic`` takes one array of resampled means per group and works elementwise.
+    An interval that is undefined somewhere (a ratio over a zero mean) is (nan, nan).
+    """
+    groups = [np.asarray(g, np.float64) for g in groups]
+    if any(len(g) == 0 for g in groups):
+        raise ValueError("bootstrap of an empty group")
+    statistic = statistic or (lambda m: m)
+    rng = np.random.default_rng(seed)
+    resampled = [g[rng.integers(len(g), size=(n_boot, len(g)))].mean(axis=1) for g in groups]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        point = float(statistic(*[np.array([g.mean()]) for g in groups])[0])
+        stats = np.asarray(statistic(*resampled), np.float64)
+    if not np.all(np.isfinite(stats)):
+        return Estimate(point, float("nan"), float("nan"))
+    lo, hi = np.percentile(stats, [50 * (1 - LEVEL), 50 * (1 + LEVEL)])
+    return Estimate(point, float(lo), float(hi))
+
+
+def mean_ci(values, seeds=(), n_boot: int = 2000) -> Estimate:
+    """Mean over seeds and its bootstrap interval, keeping the per-seed values."""
+    est = bootstrap([values], n_boot=n_boot)
+    return Estimate(est.mean, est.lo, est.hi, tuple(float(v) for v in values), tuple(seeds))
+
+
+def moving_average(x: np.ndarray, window: int) -> np.ndarray:
+    """Trailing mean over the last ``window`` values (fewer at the start), along the last axis."""
+    x = np.asarray(x, np.float64)
+    csum = np.cumsum(x, axis=-1)
+    out = csum.copy()
+    out[..., window:] = csum[..., window:] - csum[..., :-window]
+    count = np.minimum(np.arange(1, x.shape[-1] + 1), window)
+    return out / count
+
+
+# ---- the results folder ---------------------------------------------------------------------------
+
+
+class Results:
+    """The per-run outputs of one results folder (runs/, eval/), read once each.
+
+    ``config`` is the folder's effective config (``<results>/config.yaml``): which seeds, layouts
+    and weights exist, and the bootstrap settings.
+    """
+
+    METRIC_KEYS = ("episode", "stage", "return_ex", "return_total", "length", "success", "w_r_in")
+
+    def __init__(self, root, config: dict | str | Path):
+        self.root = Path(root)
+        self.config = config if isinstance(config, dict) else read_yaml(config)
+        self.seeds = list(self.config["seeds"])
+        self.n_boot = int(self.config["bootstrap_samples"])
+        self._cache: dict = {}
+
+    def _json(self, path: Path) -> dict:
+        if path not in self._cache:
+            try:
+                self._cache[path] = json.loads(path.read_text(encoding="utf-8"))
+            except FileNotFoundError:
+                raise ResultsError(f"{path}: missing (run the pipeline, or check the results folder)") from None
+            except json.JSONDecodeError as err:
+                raise ResultsError(f"{path}:{err.lineno}: not valid JSON ({err.msg})") from None
+        return self._cache[path]
+
+    def run_dir(self, run_id: str, seed: int) -> Path:
+        return self.root / "runs" / run_id / f"seed{seed}"
+
+    def summary(self, run_id: str, seed: int) -> dict:
+        return self._json(self.run_dir(run_id, seed) / "summary.json")
+
+    def eval(self, run_id: str, seed: int, layout: str) -> dict:
+        return self._json(self.root / "eval" / run_id / f"seed{seed}" / f"{layout}.json")
+
+    def metrics(self, run_id: str, seed: int) -> dict[str, np.ndarray]:
+        """The per-episode columns of metrics.jsonl as arrays (w_r_in is nan where absent)."""
+        path = self.run_dir(run_id, seed) / "metrics.jsonl"
+        if path not in self._cache:
+            columns = {k: [] for k in self.METRIC_KEYS}
+            try:
+                with open(path, encoding="utf-8") as f:
+                    for number, line in enumerate(f, 1):
+                        try:
+                            record = json.loads(line)
+                        except json.JSONDecodeError as err:
+                            raise ResultsError(f"{path}:{number}: not valid JSON ({err.msg})") from None
+                        for key, column in columns.items():
+                            value = record.get(key)
+                            column.append(np.nan if value is None else value)
+            except FileNotFoundError:
+                raise ResultsError(f"{path}: missing (run the pipeline, or check the results folder)") from None
+            self._cache[path] = {k: np.asarray(v, np.float64) for k, v in columns.items()}
+        return self._cache[path]
+
+    # ---- per-seed values ----
+
+    def per_seed(self, run_id: str, value) -> np.ndarray:
+        """``value(run_id, seed)`` for every seed, as an array in seed order."""
+        return np.array([value(run_id, seed) for seed in self.seeds], np.float64)
+
+    def estimate(self, run_id: str, value) -> Estimate:
+        return mean_ci(self.per_seed(run_id, value), self.seeds, self.n_boot)
+
+    def eval_metric(self, key: str, layouts):
+        """Per-seed value: ``key`` of the eval JSON, averaged over ``layouts`` (one layout or several)."""
+        layouts = [layouts] if isinstance(layouts, str) else list(layouts)
+        return lambda run_id, seed: float(np.mean([self.eval(run_id, seed, layout)[key] for layout in layouts]))
+
+    def final_return(self, key: str = "return_ex"):
+        """Per-seed value: mean ``key`` over the last ``smoothing_window`` training episodes."""
+        window = int(self.config["smoothing_window"])
+        return lambda run_id, seed: float(np.nanmean(self.metrics(run_id, seed)[key][-window:]))
+
+    def early_return(self, fraction: float, key: str = "return_ex"):
+        """Per-seed value: mean ``key`` over the first ``fraction`` of the training episodes."""
+        def value(run_id, seed):
+            column = self.metrics(run_id, seed)[key]
+            return float(np.nanmean(column[: max(1, int(round(fraction * len(column))))]))
+        return value
+
+    def mean_return(self, key: str = "return_ex"):
+        """Per-seed value: mean ``key`` over all training episodes (the area under the curve)."""
+        return lambda run_id, seed: float(np.nanmean(self.metrics(run_id, seed)[key]))
+
+    def final_abs_w_r_in(self):
+        """Per-seed value: mean |w·r_in| (episode means) over the last ``smoothing_window`` episodes."""
+        window = int(self.config["smoothing_window"])
+        return lambda run_id, seed: float(np.nanmean(np.abs(self.metrics(run_id, seed)["w_r_in"][-window:])))
+
+    def per_100(self, part: str):
+        """Per-seed value: seconds of ``wall[part]`` per 100 training episodes."""
+        def value(run_id, seed):
+            s = self.summary(run_id, seed)
+            return 100.0 * float(s["wall"][part]) / max(int(s["episodes"]), 1)
+        return value
+
+    def seconds_per_100(self, run_id: str, seed: int) -> float:
+        return float(self.summary(run_id, seed)["seconds_per_100_episodes"])

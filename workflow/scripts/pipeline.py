@@ -1,0 +1,176 @@
+"""What the pipeline runs: the training configurations, their ids, their roles in the paper's
+tables and figures, and the ``clars train`` arguments that reproduce Snakemake's config.
+
+The Snakefile (which trains every configuration once) and the table, figure and claim scripts
+(which look runs up by their role) both import this module, so they cannot disagree about which
+run is which. It imports no torch and no numpy: Snakemake loads it on every invocation.
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+# Config keys only the workflow reads; `clars train` ignores them, so changing one never retrains.
+PIPELINE_KEYS = ("seeds", "sensitivity_weights", "eval_layouts", "rollout_episodes", "bootstrap_samples",
+                 "smoothing_window", "results_dir", "figures_dir")
+
+# The paper's method names, in the order of its tables.
+LABELS = {"dqn": "DQN", "iddqn": "IDDQN", "eppe_dqn": "EPPE-DQN", "count_dqn": "Count-based DQN",
+          "clars_dqn": "CLARS-DQN"}
+BASELINES = ("dqn", "iddqn", "eppe_dqn", "count_dqn")
+ABLATION_LABELS = {"full": "CLARS-DQN", "no_ars": "CLARS-DQN w/o ARS", "no_per": "CLARS-DQN w/o PER",
+                   "no_cl": "CLARS-DQN w/o CL"}
+
+TABLES = ("table2_training", "table3_unseen", "table4_time", "table5_ars_breakdown", "table6_memory",
+          "table7_ablation", "table_s1_weight_sensitivity")
+TABLE_FORMATS = ("md", "csv", "tex")
+FIGURES = ("fig2_rewards", "fig2_rewards_total", "fig3_weight_sensitivity", "fig4_ablation",
+           "fig_w_r_in", "fig_intrinsic_reward", "fig_trajectories")
+FIGURE_FORMATS = ("png", "pdf")
+
+
+@dataclass(frozen=True)
+class Run:
+    """One training configuration: ``clars train <method> [flags] [--set key=value ...]``."""
+
+    id: str
+    method: str
+    flags: tuple[str, ...] = ()
+    sets: tuple[tuple[str, object], ...] = ()
+
+    @property
+    def has_ars(self) -> bool:
+        return self.method == "clars_dqn" and "--no-ars" not in self.flags
+
+
+def weight_tag(w) -> str:
+    """The weight as it appears in a run id: 0.1 → "0.1", 1 → "1"."""
+    return f"{w:g}"
+
+
+def iddqn_run(w) -> Run:
+    return Run(f"iddqn_w{weight_tag(w)}", "iddqn", sets=(("iddqn_weight", w),))
+
+
+def ars_dqn_run(w) -> Run:
+    """ARS-DQN of the weight study: CLARS-DQN without the curriculum (PER kept), at weight w."""
+    return Run(f"ars_dqn_w{weight_tag(w)}", "clars_dqn", ("--no-cl",), (("ars_weight", w),))
+
+
+def main_runs(config: dict) -> dict[str, Run]:
+    """The paper's comparison (Tables 2-3, Figure 2), by method: IDDQN at ``iddqn_weight``."""
+    return {"dqn": Run("dqn", "dqn"), "iddqn": iddqn_run(config["iddqn_weight"]),
+            "eppe_dqn": Run("eppe_dqn", "eppe_dqn"), "count_dqn": Run("count_dqn", "count_dqn"),
+            "clars_dqn": Run("clars_dqn", "clars_dqn")}
+
+
+def ablation_runs(config: dict) -> dict[str, Run]:
+    """Table 7 and Figure 4. Without the curriculum CLARS-DQN is ARS-DQN, so the no-CL ablation is
+    the weight study's run at ``ars_weight`` (trained once)."""
+    return {"full": Run("clars_dqn", "clars_dqn"),
+            "no_ars": Run("clars_dqn_no_ars", "clars_dqn", ("--no-ars",)),
+            "no_per": Run("clars_dqn_no_per", "clars_dqn", ("--no-per",)),
+            "no_cl": ars_dqn_run(config["ars_weight"])}
+
+
+def sensitivity_runs(config: dict) -> dict[str, dict[float, Run]]:
+    """Figure 3: ARS-DQN and IDDQN at every weight of ``sensitivity_weights``."""
+    weights = config["sensitivity_weights"]
+    return {"ars_dqn": {w: ars_dqn_run(w) for w in weights}, "iddqn": {w: iddqn_run(w) for w in weights}}
+
+
+def ars_dqn_main(config: dict) -> Run:
+    """The ARS-DQN of the cost analysis (Tables 4-6): the one at the default ``ars_weight``."""
+    return ars_dqn_run(config["ars_weight"])
+
+
+def all_runs(config: dict) -> dict[str, Run]:
+    """Every configuration to train, by id, each once although several roles may share it."""
+    runs: dict[str, Run] = {}
+    groups = [*main_runs(config).values(), *ablation_runs(config).values(),
+              *(run for by_w in sensitivity_runs(config).values() for run in by_w.values())]
+    for run in groups:
+        if runs.setdefault(run.id, run) != run:  # two different configurations under one id: a bug here
+            raise ValueError(f"run id {run.id} names both {runs[run.id]} and {run}")
+    return runs
+
+
+def unseen_layouts(config: dict) -> list[str]:
+    """The evaluation layouts that no method trained on."""
+    seen = {config["train_map"], *config["curriculum_stages"]}
+    return [layout for layout in config["eval_layouts"] if layout not in seen]
+
+
+# ---- config plumbing ---------------------------------------------------------------------------
+
+
+def read_yaml(path) -> dict:
+    return yaml.safe_load(Path(path).read_text(encoding="utf-8"))
+
+
+def yaml_value(value) -> str:
+    """``value`` as YAML flow text that `clars.config.parse_overrides` reads back unchanged
+    (``1e-05`` would come back a string; PyYAML writes ``1.0e-05``)."""
+    text = yaml.safe_dump(value, default_flow_style=True, width=10**6).strip()
+    text = text.removesuffix("\n...").removesuffix("...").strip()
+    assert yaml.safe_load(text) == value, (value, text)
+    return text
+
+
+def retype_cli_lists(config: dict) -> None:
+    """Snakemake parses ``--config seeds=[0,1]`` (and a profile's ``config:``) with YAML's base
+    loader, which keeps every list element a string; read those elements as YAML so the schema
+    sees numbers. Elements of lists from config files are already typed and pass unchanged."""
+    for key, value in config.items():
+        if isinstance(value, list):
+            config[key] = [yaml.safe_load(v) if isinstance(v, str) else v for v in value]
+
+
+def training_config(config: dict, run: Run) -> dict:
+    """The config keys that determine a run's training, with the run's own overrides."""
+    cfg = {k: v for k, v in config.items() if k not in PIPELINE_KEYS}
+    cfg.update(run.sets)
+    return cfg
+
+
+def overrides(config: dict, base: dict) -> dict:
+    """Training keys whose value in Snakemake's config (after ``--configfile``, ``--config`` and a
+    profile's overrides) differs from ``base``, the file ``clars train --config`` reads."""
+    return {k: v for k, v in config.items() if k not in PIPELINE_KEYS and (k not in base or base[k] != v)}
+
+
+def train_args(run: Run, config_overrides: dict) -> str:
+    """``<method> [flags] --set k=v ...`` for ``clars train``, shell-quoted; the run's own values
+    win over the config's."""
+    sets = {**config_overrides, **dict(run.sets)}
+    words = [run.method, *run.flags]
+    for key, value in sets.items():
+        words += ["--set", f"{key}={yaml_value(value)}"]
+    return shlex.join(words)
+
+
+def map_file(name: str, maps_dir: str = "maps") -> str:
+    """The file a layout name stands for (as `clars.mapfile.load_map` resolves it); a path stays."""
+    return name if "/" in name or name.endswith(".map") else f"{maps_dir}/{name}.map"
+
+
+def tasks_file(name: str, maps_dir: str = "maps") -> str:
+    return map_file(name, maps_dir).removesuffix(".map") + ".tasks.csv"
+
+
+def training_inputs(run: Run, config: dict) -> list[str]:
+    """The map files a run trains on, and the task set of its final evaluation."""
+    names = [config["train_map"]]
+    if run.method == "clars_dqn" and "--no-cl" not in run.flags:
+        names = [*config["curriculum_stages"], config["train_map"]]
+    files = [map_file(name) for name in dict.fromkeys(names)]
+    return [*files, tasks_file(config["train_map"])]
+
+
+def config_json(config: dict) -> str:
+    return json.dumps(config, sort_keys=False)

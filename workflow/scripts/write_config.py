@@ -1,0 +1,38 @@
+"""Write the pipeline's effective config (Snakemake's ``config`` after profile and command-line
+overrides) as YAML: what the tables, figures and claims read, and what ``verify`` re-derives them
+with.
+
+    python workflow/scripts/write_config.py --json '{"episodes": 30, ...}' --out results/config.yaml
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository, for clars without installing it
+from clars.io import atomic_write  # noqa: E402
+
+HEADER = ("# The config this results folder was produced with (workflow/config.yaml after profile and\n"
+          "# command-line overrides). Written by workflow/scripts/write_config.py; do not edit.\n")
+
+
+def write_config(config: dict, out) -> None:
+    """Keys in the config's own order; atomically, so a half-written file never looks complete."""
+    atomic_write(out, HEADER + yaml.safe_dump(config, sort_keys=False, default_flow_style=None, width=100))
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--json", required=True, help="the config as a JSON object")
+    parser.add_argument("--out", required=True)
+    args = parser.parse_args(argv)
+    write_config(json.loads(args.json), args.out)
+
+
+if __name__ == "__main__":
+    main()
