@@ -45,6 +45,7 @@ from clars.common import (
     rewards_of,
     seeded,
     to_numpy,
+    training_device,
 )
 from clars.curriculum import Curriculum, greedy_success_rate
 from clars.dqn import gradient_step, td_loss
@@ -99,17 +100,18 @@ def intrinsic_reward_network(size: int) -> GridCNN:
 def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches: Switches = Switches()) -> dict:
     rng = seeded(seed)
     stages = load_stages(cfg["curriculum_stages"] if switches.cl else [cfg["train_map"]], cfg["grid_size"])
-    obstacles = obstacle_stack(stages)
+    device = training_device(cfg)
+    obstacles = obstacle_stack(stages, device)
     size, w = cfg["grid_size"], cfg["ars_weight"]
 
-    q_net = GridCNN(size, size, 4)
-    target_net = GridCNN(size, size, 4)
+    q_net = GridCNN(size, size, 4).to(device)
+    target_net = GridCNN(size, size, 4).to(device)
     target_net.load_state_dict(q_net.state_dict())
     optimizer = torch.optim.Adam(q_net.parameters(), lr=cfg["learning_rate"])
     nets = {"q": q_net, "target": target_net}
     if switches.ars:
-        r_eta = intrinsic_reward_network(size)
-        critic = GridCNN(size, size, 1)
+        r_eta = intrinsic_reward_network(size).to(device)
+        critic = GridCNN(size, size, 1).to(device)
         eta_optimizer = torch.optim.Adam(r_eta.parameters(), lr=cfg["ars_learning_rate"])
         critic_optimizer = torch.optim.Adam(critic.parameters(), lr=cfg["critic_learning_rate"])
         nets.update(r_eta=r_eta, critic=critic)
@@ -124,7 +126,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     evaluate = greedy_success_rate(q_net, cfg["curriculum_eval_tasks"], cfg["max_steps"], rewards, rng)
     curriculum = Curriculum(stages, cfg["curriculum_eval_every"], cfg["curriculum_threshold"], evaluate)
     acting_nets = {"r_in": r_eta} if switches.ars else {}
-    collector = Collector(curriculum.stage, cfg, rng, acting_nets)
+    collector = Collector(curriculum.stage, cfg, rng, acting_nets, device)
     timers = Timers()
     run = RunDir(out, resume)
     episode = grad_steps = 0
@@ -139,7 +141,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
             critic_optimizer.load_state_dict(state["critic_optimizer"])
         buffer.load_state_dict(to_numpy(state["buffer"]))
         curriculum.load_state_dict(state["curriculum"])
-        collector = Collector(curriculum.stage, cfg, rng, acting_nets)
+        collector = Collector(curriculum.stage, cfg, rng, acting_nets, device)
         collector.load_state_dict(to_numpy(state["collector"]))
         timers.load_state_dict(state["timers"])
         rng.bit_generator.state = state["rng"]
@@ -163,7 +165,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                 for _ in range(cfg["gradient_steps"]):
                     if switches.per:
                         index, sample, weights = buffer.sample(cfg["batch_size"], beta)
-                        weights = torch.from_numpy(weights)
+                        weights = torch.from_numpy(weights).to(device)
                     else:
                         index, sample = buffer.sample(cfg["batch_size"])
                         weights = None
@@ -180,7 +182,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                         if grad_steps % cfg["target_update_steps"] == 0:
                             target_net.load_state_dict(q_net.state_dict())
                     if switches.per:
-                        buffer.update_priorities(index, td.numpy())
+                        buffer.update_priorities(index, td.cpu().numpy())
                 losses["loss_q"] = check_finite(loss.item(), "loss_q", episode, run.out)
 
             # Algorithm 1, lines 19-23: η by the meta-gradient (13), then the critic by (16).
@@ -206,7 +208,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                 if success_rate is not None:
                     extra["curriculum_success_rate"] = success_rate
                 if curriculum.stage is not stage:
-                    collector = Collector(curriculum.stage, cfg, rng, acting_nets)
+                    collector = Collector(curriculum.stage, cfg, rng, acting_nets, device)
             run.log(episode_record(episode, stage, ep, shaped, epsilon, losses, timers, **extra))
             run.progress.update()
             checkpoint_due |= episode % cfg["checkpoint_every"] == 0

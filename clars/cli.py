@@ -34,7 +34,7 @@ def cmd_train(args):
     from clars.config import load_config
 
     torch.set_num_threads(args.threads)
-    cfg = load_config(args.config, args.set)
+    cfg = load_config(args.config, args.set + ([f"device={args.device}"] if args.device else []))
     kwargs = {}
     switches_off = [name for name in ("ars", "per", "cl") if getattr(args, f"no_{name}")]
     if args.method == "clars_dqn":
@@ -103,6 +103,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-cl", action="store_true", help="clars_dqn without curriculum (= ARS-DQN)")
     p.add_argument("--resume", action="store_true", help="continue from --out's last checkpoint, if any")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: one core per run)")
+    p.add_argument("--device", choices=("cpu", "cuda", "auto"), default=None, help="shortcut for --set device=...")
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser("evaluate", help="greedy evaluation of a trained run on a map's tasks")

@@ -17,14 +17,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import safetensors.torch
 import torch
-from safetensors.torch import save_file
 from tqdm import tqdm
 
 from clars.env import Rewards, VecGridPath
 from clars.errors import ClarsError
-from clars.io import atomic_path, write_json
-from clars.mapfile import MAPS_DIR, load_map
+from clars.io import atomic_path, atomic_write, write_json
+from clars.mapfile import load_map, map_path
 from clars.nets import build_labels
 
 METRICS, SUMMARY, MODEL, CHECKPOINT = "metrics.jsonl", "summary.json", "model.safetensors", "checkpoint.pt"
@@ -100,25 +100,30 @@ class Stage:
     blocked: np.ndarray
     path: Path  # the .map file; its fixed tasks are <stem>.tasks.csv beside it
 
-    @property
-    def tasks_path(self) -> Path:
-        return self.path.with_name(f"{self.path.stem}.tasks.csv")
-
 
 def load_stages(names, grid_size: int) -> list[Stage]:
     stages = []
     for i, name in enumerate(names):
         label, blocked = load_map(name)
-        path = Path(name) if str(name).endswith(".map") or "/" in str(name) else MAPS_DIR / f"{name}.map"
+        path = map_path(name)
         if blocked.shape != (grid_size, grid_size):
             raise ClarsError(f"{path}: map is {blocked.shape[0]}x{blocked.shape[1]}, config grid_size is {grid_size}")
         stages.append(Stage(i, label, blocked, path))
     return stages
 
 
-def obstacle_stack(stages: list[Stage]) -> torch.Tensor:
+def obstacle_stack(stages: list[Stage], device: torch.device | str = "cpu") -> torch.Tensor:
     """(M, H, W) int8 obstacle grids, indexed by a transition's map_id to rebuild its state."""
-    return torch.from_numpy(np.stack([s.blocked for s in stages]).astype(np.int8))
+    return torch.from_numpy(np.stack([s.blocked for s in stages]).astype(np.int8)).to(device)
+
+
+def training_device(cfg: dict) -> torch.device:
+    """The config's ``device``: ``cpu``, ``cuda`` or ``auto`` (cuda when there is one)."""
+    if cfg["device"] == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if cfg["device"] == "cuda" and not torch.cuda.is_available():
+        raise ClarsError("device: cuda was asked for, but torch sees no CUDA device")
+    return torch.device(cfg["device"])
 
 
 @dataclass
@@ -175,13 +180,14 @@ class Collector:
     their value at the chosen action is kept per step (CLARS-DQN keeps r_η(s, a) this way).
     """
 
-    def __init__(self, stage: Stage, cfg: dict, rng: np.random.Generator, extra_nets: dict | None = None):
-        self.stage, self.rng = stage, rng
+    def __init__(self, stage: Stage, cfg: dict, rng: np.random.Generator, extra_nets: dict | None = None,
+                 device: torch.device | str = "cpu"):
+        self.stage, self.rng, self.device = stage, rng, device
         self.extra_nets = extra_nets or {}
         n, horizon = cfg["n_envs"], cfg["max_steps"]
         self.env = VecGridPath(stage.blocked, n, rng, rewards_of(cfg), max_steps=horizon)
         self.env.reset()
-        self.obstacles = obstacle_stack([stage])
+        self.obstacles = obstacle_stack([stage], device)
         self.t = np.zeros(n, np.int64)
         self.traj = {
             "agent": np.zeros((n, horizon, 2), np.int16),
@@ -193,18 +199,18 @@ class Collector:
 
     def step(self, q_net, epsilon: float, timers: Timers | None = None) -> list[Episode]:
         env, n = self.env, self.env.n
-        copies = torch.arange(n)
-        labels = build_labels(self.obstacles, torch.zeros(n, dtype=torch.long),
-                              torch.from_numpy(env.agent), torch.from_numpy(env.goal))
+        copies = torch.arange(n, device=self.device)
+        labels = build_labels(self.obstacles, torch.zeros(n, dtype=torch.long, device=self.device),
+                              torch.from_numpy(env.agent).to(self.device), torch.from_numpy(env.goal).to(self.device))
         with torch.inference_mode():
-            greedy = q_net(labels).argmax(1).numpy()
+            greedy = q_net(labels).argmax(1).cpu().numpy()
         explore = self.rng.random(n) < epsilon
         actions = np.where(explore, self.rng.integers(4, size=n), greedy)
         extras = {}
         if self.extra_nets:
             with (timers("ars") if timers else contextlib.nullcontext()), torch.inference_mode():
-                chosen = torch.from_numpy(actions)
-                extras = {k: net(labels)[copies, chosen].numpy() for k, net in self.extra_nets.items()}
+                chosen = torch.from_numpy(actions).to(self.device)
+                extras = {k: net(labels)[copies, chosen].cpu().numpy() for k, net in self.extra_nets.items()}
         step = env.step(actions)
         rows, t = np.arange(n), self.t
         self.traj["agent"][rows, t] = step.agent
@@ -237,18 +243,16 @@ class Collector:
 
 
 def batch_tensors(batch: dict, obstacles: torch.Tensor) -> dict:
-    """A replay batch as tensors, with the label matrices of s and s' rebuilt from positions."""
-    map_id = torch.from_numpy(batch["map_id"])
-    goal = torch.from_numpy(batch["goal"])
+    """A replay batch as tensors on the obstacles' device, with the label matrices of s and s'
+    rebuilt from positions."""
+    tensors = {key: torch.from_numpy(value).to(obstacles.device) for key, value in batch.items()}
     out = {
-        "obs": build_labels(obstacles, map_id, torch.from_numpy(batch["agent"]), goal),
-        "next_obs": build_labels(obstacles, map_id, torch.from_numpy(batch["next_agent"]), goal),
-        "action": torch.from_numpy(batch["action"]).long(),
-        "done": torch.from_numpy(batch["done"]).float(),
+        "obs": build_labels(obstacles, tensors["map_id"], tensors["agent"], tensors["goal"]),
+        "next_obs": build_labels(obstacles, tensors["map_id"], tensors["next_agent"], tensors["goal"]),
+        "action": tensors["action"].long(),
+        "done": tensors["done"].float(),
     }
-    for key, value in batch.items():
-        if value.dtype == np.float32:
-            out[key] = torch.from_numpy(value)
+    out.update((key, tensors[key]) for key, value in batch.items() if value.dtype == np.float32)
     return out
 
 
@@ -271,7 +275,7 @@ def to_tensors(obj):
 
 def to_numpy(obj):
     if isinstance(obj, torch.Tensor):
-        return obj.numpy()
+        return obj.cpu().numpy()
     if isinstance(obj, dict):
         return {k: to_numpy(v) for k, v in obj.items()}
     return obj
@@ -296,7 +300,7 @@ class RunDir:
 
     def load_checkpoint(self) -> dict:
         try:
-            state = torch.load(self.checkpoint, weights_only=True)
+            state = torch.load(self.checkpoint, weights_only=True, map_location="cpu")
             state["rng"] = json.loads(state["rng"])
         except Exception as err:  # any unreadable or foreign file is the same user-facing problem
             raise TrainingError(f"{self.checkpoint}: not a readable clars checkpoint ({type(err).__name__})") from None
@@ -330,12 +334,11 @@ class RunDir:
         self._log_file().close()
         if self.progress:
             self.progress.close()
-        tensors = {f"{name}.{k}": v.detach().contiguous() for name, net in nets.items()
+        tensors = {f"{name}.{k}": v.detach().cpu().contiguous() for name, net in nets.items()
                    for k, v in net.state_dict().items()}
         metadata = {"method": summary["method"], "grid_size": str(summary["config"]["grid_size"]),
                     "networks": ",".join(nets)}
-        with atomic_path(self.out / MODEL) as tmp:
-            save_file(tensors, str(tmp), metadata=metadata)
+        atomic_write(self.out / MODEL, safetensors.torch.save(tensors, metadata=metadata))
         self.partial.replace(self.out / METRICS)
         write_json(self.out / SUMMARY, summary)
         self.checkpoint.unlink(missing_ok=True)

@@ -31,6 +31,7 @@ from clars.common import (
     obstacle_stack,
     seeded,
     to_numpy,
+    training_device,
 )
 from clars.nets import GridCNN
 from clars.replay import ReplayBuffer
@@ -81,14 +82,15 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
     rng = seeded(seed)
     [stage] = load_stages([cfg["train_map"]], cfg["grid_size"])
     shaping = (shaping or NoShaping)(stage, cfg)
-    obstacles = obstacle_stack([stage])
+    device = training_device(cfg)
+    obstacles = obstacle_stack([stage], device)
 
-    q_net = GridCNN(cfg["grid_size"], cfg["grid_size"], 4)
-    target_net = GridCNN(cfg["grid_size"], cfg["grid_size"], 4)
+    q_net = GridCNN(cfg["grid_size"], cfg["grid_size"], 4).to(device)
+    target_net = GridCNN(cfg["grid_size"], cfg["grid_size"], 4).to(device)
     target_net.load_state_dict(q_net.state_dict())
     optimizer = torch.optim.Adam(q_net.parameters(), lr=cfg["learning_rate"])
     buffer = ReplayBuffer(cfg["buffer_size"], rng)
-    collector = Collector(stage, cfg, rng)
+    collector = Collector(stage, cfg, rng, device=device)
     timers = Timers()
     run = RunDir(out, resume)
     episode = grad_steps = 0

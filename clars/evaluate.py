@@ -11,7 +11,6 @@ success weighted by the BFS-optimal length over the agent's path length (Anderso
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,7 +21,7 @@ from safetensors import safe_open
 from clars.common import MODEL, SUMMARY, rewards_of
 from clars.env import Rewards, TaskSampler, VecGridPath
 from clars.errors import ClarsError
-from clars.mapfile import MAPS_DIR, load_map, read_tasks
+from clars.mapfile import MAPS_DIR, load_map, map_path, read_tasks, tasks_path
 from clars.nets import GridCNN, build_labels
 from clars.oracle import shortest_path_length
 
@@ -45,19 +44,22 @@ def run_greedy(q_net, blocked, starts, goals, max_steps: int, rewards: Rewards =
     n = len(starts)
     env = VecGridPath(blocked, n, rng=None, rewards=rewards, max_steps=max_steps, auto_reset=False)
     env.set_tasks(starts, goals)
-    obstacles = torch.from_numpy(np.asarray(blocked, np.int8)[None])
-    zeros = torch.zeros(n, dtype=torch.long)
+    device = next(q_net.parameters()).device
+    obstacles = torch.from_numpy(np.asarray(blocked, np.int8)[None]).to(device)
     success, collided = np.zeros(n, bool), np.zeros(n, bool)
     length = np.zeros(n, np.int64)
     paths = [[s.copy()] for s in starts] if keep_steps else None
     q_values = [[] for _ in range(n)] if keep_steps else None
+    q = np.zeros((n, 4), np.float32)
     for _ in range(max_steps):
         active = env.active.copy()
         if not active.any():
             break
-        labels = build_labels(obstacles, zeros, torch.from_numpy(env.agent), torch.from_numpy(env.goal))
+        live = np.flatnonzero(active)  # finished tasks wait; only the others need the network
+        agent, goal = torch.from_numpy(env.agent[live]).to(device), torch.from_numpy(env.goal[live]).to(device)
+        labels = build_labels(obstacles, torch.zeros(len(live), dtype=torch.long, device=device), agent, goal)
         with torch.inference_mode():
-            q = q_net(labels).numpy()
+            q[live] = q_net(labels).cpu().numpy()
         step = env.step(q.argmax(1))
         length += active
         success |= active & step.success
@@ -201,14 +203,6 @@ def load_intrinsic(checkpoint_dir) -> GridCNN | None:
 # ---- the map and the tasks to evaluate on -------------------------------------------------------
 
 
-def map_file(name_or_path) -> Path:
-    """The file `clars.mapfile.load_map` reads for a layout name or path (the same rule)."""
-    text = os.fspath(name_or_path)
-    if "/" in text or os.sep in text or text.endswith(".map"):
-        return Path(text)
-    return MAPS_DIR / f"{text}.map"
-
-
 def _shown(path) -> str:
     """A path for the result JSON: relative to the repository for its own maps, so pinned results
     do not depend on where the repository was checked out; otherwise as the user gave it."""
@@ -219,16 +213,10 @@ def _shown(path) -> str:
         return str(path)
 
 
-def tasks_file(map_path: Path) -> Path:
-    """A map's own task set: ``<map without .map>.tasks.csv`` beside it."""
-    stem = map_path.name[: -len(".map")] if map_path.name.endswith(".map") else map_path.name
-    return map_path.with_name(f"{stem}.tasks.csv")
-
-
 def load_eval_map(name_or_path, grid_size: int, model_path) -> tuple[str, np.ndarray, Path]:
     """``(name, blocked, path)`` of the map, which must have the size the network was trained on."""
     name, blocked = load_map(name_or_path)
-    path = map_file(name_or_path)
+    path = map_path(name_or_path)
     if blocked.shape != (grid_size, grid_size):
         raise ClarsError(f"{path}: map is {blocked.shape[0]}x{blocked.shape[1]}, but {model_path} was trained on "
                          f"{grid_size}x{grid_size} maps")
@@ -243,7 +231,7 @@ def random_tasks(blocked: np.ndarray, n: int, seed: int) -> np.ndarray:
     return np.column_stack([starts, goals, optimal]).astype(np.int64)
 
 
-def select_tasks(blocked: np.ndarray, map_path: Path, tasks=None, n_tasks: int | None = None,
+def select_tasks(blocked: np.ndarray, map_file: Path, tasks=None, n_tasks: int | None = None,
                  seed: int = 0) -> tuple[np.ndarray, str | None]:
     """The (N, 5) tasks to evaluate on and the task file they came from (None for random tasks):
     ``tasks`` (a CSV), else ``n_tasks`` random ones, else the map's own task file."""
@@ -251,9 +239,9 @@ def select_tasks(blocked: np.ndarray, map_path: Path, tasks=None, n_tasks: int |
         raise ClarsError(f"{tasks}: give either a task file or a number of random tasks (--n-tasks), not both")
     if n_tasks is not None:
         if n_tasks < 1:
-            raise ClarsError(f"{map_path}: --n-tasks is {n_tasks}, it must be at least 1")
+            raise ClarsError(f"{map_file}: --n-tasks is {n_tasks}, it must be at least 1")
         return random_tasks(blocked, n_tasks, seed), None
-    path = Path(tasks) if tasks is not None else tasks_file(map_path)
+    path = Path(tasks) if tasks is not None else tasks_path(map_file)
     if tasks is None and not path.exists():
         raise ClarsError(f"{path}: no task set beside the map; pass --tasks FILE or --n-tasks N")
     return read_tasks(path, blocked), str(path)
@@ -268,8 +256,8 @@ def evaluate(checkpoint, map, tasks=None, n_tasks: int | None = None, seed: int 
     """
     q_net, summary = load_policy(checkpoint)
     cfg = summary["config"]
-    name, blocked, map_path = load_eval_map(map, q_net.height, Path(checkpoint) / MODEL)
-    task_array, task_path = select_tasks(blocked, map_path, tasks, n_tasks, seed)
+    name, blocked, map_file = load_eval_map(map, q_net.height, Path(checkpoint) / MODEL)
+    task_array, task_path = select_tasks(blocked, map_file, tasks, n_tasks, seed)
     max_steps = int(cfg["max_steps"])
     rollouts = run_greedy(q_net, blocked, task_array[:, 0:2], task_array[:, 2:4], max_steps, rewards_of(cfg))
     per_task = [
@@ -282,7 +270,7 @@ def evaluate(checkpoint, map, tasks=None, n_tasks: int | None = None, seed: int 
     return {
         **scores(rollouts, task_array[:, 4], max_steps),
         "map": name,
-        "map_file": _shown(map_path),
+        "map_file": _shown(map_file),
         "task_file": task_path and _shown(task_path),
         "task_seed": None if task_path else seed,
         "checkpoint": str(checkpoint),

@@ -137,20 +137,31 @@ def write_map(path, blocked: np.ndarray) -> None:
     atomic_write(path, format_map(blocked))
 
 
-def load_map(name_or_path, maps_dir=MAPS_DIR) -> tuple[str, np.ndarray]:
-    """Return ``(name, blocked)`` for a layout name (``"fishbone"`` -> maps/fishbone.map) or a path.
+def map_path(name_or_path, maps_dir=MAPS_DIR) -> Path:
+    """The file for a layout name (``"fishbone"`` -> maps/fishbone.map) or a path.
 
-    Anything containing a path separator or ending in ``.map`` is a path; the name is then the
-    file's stem.
+    Anything containing a path separator or ending in ``.map`` is a path.
     """
     text = os.fspath(name_or_path)
     if "/" in text or os.sep in text or text.endswith(".map"):
-        path = Path(text)
-    else:
-        path = Path(maps_dir) / f"{text}.map"
-        if not path.exists():
-            known = sorted(p.stem for p in Path(maps_dir).glob("*.map"))
-            raise _fail(path, None, f"no map named {text!r} (known: {', '.join(known) or 'none'})")
+        return Path(text)
+    return Path(maps_dir) / f"{text}.map"
+
+
+def tasks_path(path) -> Path:
+    """A map's own fixed task set: ``<map without .map>.tasks.csv`` beside it."""
+    path = Path(path)
+    stem = path.name[: -len(".map")] if path.name.endswith(".map") else path.name
+    return path.with_name(f"{stem}.tasks.csv")
+
+
+def load_map(name_or_path, maps_dir=MAPS_DIR) -> tuple[str, np.ndarray]:
+    """Return ``(name, blocked)`` for a layout name or a path (see `map_path`); a path's name is
+    the file's stem."""
+    path = map_path(name_or_path, maps_dir)
+    if path.parent == Path(maps_dir) and not path.exists() and os.fspath(name_or_path) == path.stem:
+        known = sorted(p.stem for p in Path(maps_dir).glob("*.map"))
+        raise _fail(path, None, f"no map named {path.stem!r} (known: {', '.join(known) or 'none'})")
     return path.stem, read_map(path)
 
 

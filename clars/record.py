@@ -33,9 +33,9 @@ import torch
 from clars.common import MODEL, rewards_of
 from clars.env import ACTION_NAMES, AGENT, GOAL, MOVES, PALETTE, VecGridPath, render_rgb
 from clars.errors import ClarsError
-from clars.evaluate import load_eval_map, load_intrinsic, load_policy, random_tasks, run_greedy, tasks_file
+from clars.evaluate import load_eval_map, load_intrinsic, load_policy, random_tasks, run_greedy
 from clars.io import atomic_path
-from clars.mapfile import read_tasks
+from clars.mapfile import read_tasks, tasks_path
 from clars.nets import build_labels
 
 APPLICATION_ID = "clars"
@@ -47,10 +47,10 @@ class RecordingError(ClarsError):
     """A recording that cannot be written or read."""
 
 
-def episode_tasks(blocked: np.ndarray, map_path: Path, episodes: int, seed: int) -> np.ndarray:
+def episode_tasks(blocked: np.ndarray, map_file: Path, episodes: int, seed: int) -> np.ndarray:
     """The first ``episodes`` tasks of the map's own task set or, for a map without one,
     ``episodes`` random tasks drawn with ``seed``."""
-    own = tasks_file(map_path)
+    own = tasks_path(map_file)
     if own.exists():
         return read_tasks(own, blocked)[:episodes]
     return random_tasks(blocked, episodes, seed)
@@ -173,8 +173,8 @@ def record(checkpoint_dir, map, episodes: int, seed: int, out_path) -> list[dict
     q_net, summary = load_policy(checkpoint_dir)
     r_eta = load_intrinsic(checkpoint_dir)
     cfg = summary["config"]
-    name, blocked, map_path = load_eval_map(map, q_net.height, Path(checkpoint_dir) / MODEL)
-    tasks = episode_tasks(blocked, map_path, episodes, seed)
+    name, blocked, map_file = load_eval_map(map, q_net.height, Path(checkpoint_dir) / MODEL)
+    tasks = episode_tasks(blocked, map_file, episodes, seed)
     rewards = rewards_of(cfg)
     rollouts = run_greedy(q_net, blocked, tasks[:, 0:2], tasks[:, 2:4], int(cfg["max_steps"]), rewards,
                           keep_steps=True)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from clars.common import Stage, Timers, rewards_of, versions
 from clars.evaluate import run_greedy, scores
-from clars.mapfile import read_tasks
+from clars.mapfile import read_tasks, tasks_path
 from clars.nets import parameter_bytes
 
 
@@ -15,7 +15,7 @@ def final_summary(method: str, cfg: dict, seed: int, q_net, stage: Stage, timers
     ``nets`` are the networks the method keeps during training (for DQN the Q and target networks),
     counted for the paper's Table 6.
     """
-    tasks = read_tasks(stage.tasks_path)[: cfg["final_eval_tasks"]]
+    tasks = read_tasks(tasks_path(stage.path))[: cfg["final_eval_tasks"]]
     rollouts = run_greedy(q_net, stage.blocked, tasks[:, 0:2], tasks[:, 2:4], cfg["max_steps"], rewards_of(cfg))
     wall = timers.snapshot()
     return {

@@ -10,8 +10,8 @@ from safetensors.torch import save_file
 
 from clars.cli import main
 from clars.errors import ClarsError
-from clars.evaluate import evaluate, load_intrinsic, load_policy, tasks_file
-from clars.mapfile import MAPS_DIR, load_map, read_tasks, write_map, write_tasks
+from clars.evaluate import evaluate, load_intrinsic, load_policy
+from clars.mapfile import MAPS_DIR, load_map, read_tasks, tasks_path, write_map, write_tasks
 from clars.nets import GridCNN
 from clars.oracle import shortest_path_length
 
@@ -111,7 +111,7 @@ def test_cli_on_a_map_path_uses_its_own_tasks(run, tmp_path, capsys):
     """Any MovingAI map of the trained size works; its tasks default to <name>.tasks.csv beside it."""
     map_path = tmp_path / "warehouse.map"
     shutil.copy(MAPS_DIR / "chevron.map", map_path)
-    write_tasks(tasks_file(map_path), read_tasks(MAPS_DIR / "chevron.tasks.csv")[:8])
+    write_tasks(tasks_path(map_path), read_tasks(MAPS_DIR / "chevron.tasks.csv")[:8])
     out = tmp_path / "eval" / "warehouse.json"
     main(["evaluate", "--checkpoint", str(run), "--map", str(map_path), "--out", str(out)])
     result = json.loads(out.read_text())

@@ -26,6 +26,7 @@ epsilon_start: 1.0         # ref: CleanRL dqn.py
 epsilon_end: 0.05          # ref: CleanRL dqn.py
 epsilon_fraction: 0.5      # ref: CleanRL dqn.py exploration_fraction, here a fraction of the episodes
 max_grad_norm: 10.0        # ours: gradient clipping keeps early updates on ±1 rewards stable
+device: cpu                # ours: cpu, cuda or auto; `clars train --device` sets it (the paper profile may use cuda)
 checkpoint_every: 500      # ours: episodes between resumable checkpoints
 final_eval_tasks: 300      # ours: the fixed training-map task set size at the end of a run (maps/<map>.tasks.csv)
 train_map: fishbone        # paper section 4: the baselines (and the last curriculum stage) train on fishbone

@@ -29,6 +29,7 @@ properties:
   epsilon_end: {$ref: "#/definitions/unit"}
   epsilon_fraction: {type: number, exclusiveMinimum: 0, maximum: 1}
   max_grad_norm: {$ref: "#/definitions/pos_num"}
+  device: {enum: [cpu, cuda, auto]}
   checkpoint_every: {$ref: "#/definitions/pos_int"}
   final_eval_tasks: {$ref: "#/definitions/pos_int"}
   train_map: {$ref: "#/definitions/layout"}
@@ -61,7 +62,7 @@ properties:
   figures_dir: {type: string, minLength: 1}
 required: [grid_size, collision_penalty, goal_reward, step_penalty, max_steps, episodes, n_envs, gamma,
   learning_rate, batch_size, buffer_size, learning_starts, update_every_episodes, gradient_steps,
-  target_update_steps, epsilon_start, epsilon_end, epsilon_fraction, max_grad_norm, checkpoint_every,
+  target_update_steps, epsilon_start, epsilon_end, epsilon_fraction, max_grad_norm, device, checkpoint_every,
   final_eval_tasks, train_map, ars_weight, ars_learning_rate, critic_learning_rate, ars_every_episodes,
   ars_steps, tau_min, recompute_intrinsic, per_alpha, per_beta_start, per_eps, curriculum_stages,
   curriculum_eval_every, curriculum_eval_tasks, curriculum_threshold, iddqn_weight, count_beta,

@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-
 from pipeline import read_yaml
 
 BOOTSTRAP_SEED = 0  # fixed: the same results folder always gives the same intervals

@@ -9,13 +9,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
-from pathlib import Path
 
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # the repository, for clars without installing it
-from clars.io import atomic_write  # noqa: E402
+from clars.io import atomic_write
 
 HEADER = ("# The config this results folder was produced with (workflow/config.yaml after profile and\n"
           "# command-line overrides). Written by workflow/scripts/write_config.py; do not edit.\n")

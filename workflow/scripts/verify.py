@@ -1,0 +1,91 @@
+"""Check a results folder: re-derive its tables and CLAIMS.md from its per-run outputs (runs/,
+eval/) into a scratch folder and compare them byte for byte with the ones it holds; also check
+that every run was trained with the folder's config. Exit status 1 on any difference.
+
+    python workflow/scripts/verify.py --results results --tmp build/verify/results
+"""
+
+from __future__ import annotations
+
+import argparse
+import difflib
+import shutil
+import sys
+from pathlib import Path
+
+from analysis import Results, ResultsError
+from claims import write_claims
+from pipeline import PIPELINE_KEYS, all_runs, read_yaml, training_config
+from tables import write_tables
+
+MAX_DIFF_LINES = 40  # of each differing file's diff
+
+
+def compare(derived: Path, pinned: Path) -> list[str]:
+    """Differences between every file under ``derived`` and the same path under ``pinned``."""
+    problems = []
+    for new in sorted(p for p in derived.rglob("*") if p.is_file()):
+        rel = new.relative_to(derived)
+        old = pinned / rel
+        if not old.exists():
+            problems.append(f"{old}: missing (re-derived in {new})")
+        elif old.read_bytes() != new.read_bytes():
+            diff = list(difflib.unified_diff(old.read_text(errors="replace").splitlines(),
+                                             new.read_text(errors="replace").splitlines(),
+                                             str(old), str(new), lineterm="", n=1))
+            more = [f"... {len(diff) - MAX_DIFF_LINES} more diff lines"] if len(diff) > MAX_DIFF_LINES else []
+            problems.append(f"{old}: differs from its re-derivation\n" + "\n".join(diff[:MAX_DIFF_LINES] + more))
+    return problems
+
+
+def check_run_configs(res: Results) -> list[str]:
+    """Each run's summary.json must hold the training config the folder's config gives that run."""
+    problems = []
+    for run in all_runs(res.config).values():
+        expected = training_config(res.config, run)
+        for seed in res.seeds:
+            got = {k: v for k, v in res.summary(run.id, seed)["config"].items() if k not in PIPELINE_KEYS}
+            wrong = sorted(k for k in expected.keys() | got.keys() if expected.get(k) != got.get(k))
+            if wrong:
+                k = wrong[0]
+                problems.append(f"{res.run_dir(run.id, seed)}/summary.json: trained with {k} = {got.get(k)!r}, "
+                                f"the folder's config gives {expected.get(k)!r}"
+                                + (f" (and {len(wrong) - 1} more keys)" if len(wrong) > 1 else ""))
+    return problems
+
+
+def verify(results_dir, tmp_dir) -> list[str]:
+    """All differences found (empty: the folder is consistent)."""
+    results, tmp = Path(results_dir), Path(tmp_dir)
+    config = results / "config.yaml"
+    if not config.exists():
+        return [f"{config}: missing (the pipeline writes it; is {results} a results folder?)"]
+    if tmp.exists():
+        shutil.rmtree(tmp)  # our own scratch folder: a previous verify's files must not be compared
+    try:
+        res = Results(results, read_yaml(config))
+        problems = check_run_configs(res)
+        write_tables(results, config, tmp / "tables")
+        write_claims(results, config, tmp / "CLAIMS.md", tmp / "tables" / "claims.csv")
+    except ResultsError as err:
+        return [str(err)]
+    return problems + compare(tmp, results)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--results", required=True, help="results folder to check")
+    parser.add_argument("--tmp", required=True, help="scratch folder for the re-derived files (emptied first)")
+    args = parser.parse_args(argv)
+    problems = verify(args.results, args.tmp)
+    for problem in problems:
+        print(problem)
+    if problems:
+        print(f"verify: {len(problems)} difference(s) in {args.results}; re-derived files are in {args.tmp}")
+        sys.exit(1)
+    n = sum(1 for p in Path(args.tmp).rglob("*") if p.is_file())
+    print(f"verify: {args.results} is consistent: {n} tables and claims files re-derived identically")
+
+
+if __name__ == "__main__":
+    main()
