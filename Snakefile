@@ -2,10 +2,10 @@
 each model on the training and the unseen layouts, record rollouts, and derive the paper's tables,
 figures and a verdict on each of its claims.
 
-    snakemake                                              # the pinned run (workflow/profiles/default)
+    snakemake --cores 2                                    # the pinned run (= workflow/profiles/default)
     snakemake -n                                           # what is left to do
     snakemake --workflow-profile workflow/profiles/smoke   # a few minutes, into build/smoke/
-    snakemake verify                                       # re-derive tables and claims, diff them
+    snakemake --cores 1 verify                             # re-derive tables and claims, diff them
 
 The data flow and the layout of results/ are in README.md; the rules are in workflow/rules/.
 """

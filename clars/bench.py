@@ -18,11 +18,15 @@ repeats with the min–max spread. The sections of ``bench.json`` / ``bench.md``
 * ``scale``: DQN and CLARS-DQN at grid sizes 12, 20 and 32 and with 1 and 2 torch threads.
 * ``targets``: the project's speed targets, measured value, met or missed.
 
-What is timed: the episodes from the first Q update to the end of the run. The episodes before it
-only fill the buffer (``learning_starts``) and cost a fraction of a second; including them would
-make the time per 100 episodes depend on how many of them a short run has. The figures come from
-the ``wall`` timers that every run writes to ``metrics.jsonl``, so the final greedy evaluation
-(outside the training loop) is not counted.
+What is timed: the training phase, from the first Q update to the end of the run, whose cost per
+episode is set by the N_Q gradient steps every episode gets. The episodes before it only fill the
+buffer and cost a fraction of a second; counting them would make the time per 100 episodes depend
+on how many of them a short run has. The benchmark starts learning once the buffer holds one batch
+(``learning_starts = batch_size`` instead of the config's 500, which an untrained, crashing policy
+may take 250+ episodes to collect), so every seed reaches the training phase within a short run:
+this moves where the window opens, not what an episode in it costs. The figures come from the
+``wall`` timers every run writes to ``metrics.jsonl``, so the final greedy evaluation (outside the
+training loop) is not counted.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ import numpy as np
 import torch
 
 from clars import layouts, mapfile
-from clars.common import METRICS, cpu_model
+from clars.common import METRICS, cpu_model, training_device
 from clars.config import load_config, validate
 from clars.io import atomic_write, write_json
 from clars.nets import GridCNN
@@ -72,13 +76,19 @@ TARGET_LIMIT_MULTIPLE = 1.2
 TARGET_SB3_SPEEDUP = 2.0
 
 # Defaults sized for <= ~8 minutes on an idle 2-core machine; --quick only checks the benchmark itself.
-DEFAULT_EPISODES, DEFAULT_REPEATS = 220, 3
-QUICK_EPISODES, QUICK_REPEATS = 12, 1
-# Not part of any timed figure: the final evaluation after training runs on few tasks to save time.
-BENCH_OVERRIDES = {"final_eval_tasks": 20}
-# --quick: learning starts at once and updates are few, so every section has numbers in seconds.
-QUICK_OVERRIDES = {"final_eval_tasks": 4, "learning_starts": 16, "gradient_steps": 1,
+DEFAULT_EPISODES, DEFAULT_REPEATS = 72, 3
+QUICK_EPISODES, QUICK_REPEATS = 24, 1
+# Two changes to the default config, neither of which changes the cost of a training episode:
+# learning starts once the buffer holds one batch (the default 500 transitions take 150 to 250+
+# untrained episodes, which a short run may never get past), and the final evaluation after
+# training (never timed) uses few tasks.
+BENCH_OVERRIDES = {"final_eval_tasks": 20}  # and learning_starts = batch_size (bench_config)
+# --quick: small batches and few updates, so every section has numbers within seconds.
+QUICK_OVERRIDES = {"final_eval_tasks": 4, "batch_size": 16, "gradient_steps": 1,
                    "curriculum_eval_tasks": 4, "target_update_steps": 4}
+# Two torch threads more than this many times slower per Q update than one: the cores are busy
+# with other work, and runs with two threads would only measure the contention (for minutes).
+CONTENDED = 2.0
 
 
 def log(message: str):
@@ -99,25 +109,39 @@ def train_method(method: str, cfg: dict, seed: int, out: Path) -> dict:
     return train(cfg, seed, out, switches=Switches(**switches))
 
 
+def schedule(records: list[dict], cfg: dict) -> dict:
+    """Which episodes of a run updated the Q-network and ran ARS, from the episode lengths.
+
+    Both happen after an episode is stored, once the buffer holds ``learning_starts`` transitions,
+    on every ``update_every_episodes``-th (``ars_every_episodes``-th) episode: the loops' own rule."""
+    episode = np.array([r["episode"] for r in records])
+    stored = np.minimum(np.cumsum([r["length"] for r in records]), cfg["buffer_size"])
+    ready = stored >= cfg["learning_starts"]
+    q_update = ready & (episode % cfg["update_every_episodes"] == 0)
+    ars_update = ready & (episode % cfg["ars_every_episodes"] == 0)
+    return {"q_update": q_update, "ars_update": ars_update}
+
+
 def measure_run(method: str, cfg: dict, seed: int, out: Path) -> dict:
     """Train once and read back the timed window (first Q update to the end) and its work counts."""
     cpu0, wall0 = time.process_time(), time.perf_counter()
     summary = train_method(method, cfg, seed, out)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     records = [json.loads(line) for line in (out / METRICS).read_text().splitlines()]
+    plan = schedule(records, cfg)
     # The window opens at the first episode with a Q update; before it the buffer only fills.
-    start = next((i for i, r in enumerate(records) if r.get("loss_q") is not None), 0)
+    # A run too short to train at all (--quick) is timed whole.
+    start = int(np.argmax(plan["q_update"])) if plan["q_update"].any() else 0
     base = records[start - 1]["wall"] if start else dict.fromkeys(("network", "ars", "other", "total"), 0.0)
     end = records[-1]["wall"]
     window = records[start:]
     n = len(window)
     per_100 = {k: round(100 * (end[k] - base[k]) / n, 4) for k in ("network", "ars", "other", "total")}
     env_steps = sum(r["length"] for r in window)
-    uses_ars = METHODS[method][3]
-    # ARS updates run on the episodes that are multiples of N_r once the buffer is ready, the same
-    # condition that opens the window; a run that records its own count is trusted over this.
-    ars_steps = summary.get("ars_steps", cfg["ars_steps"] * sum(
-        r["episode"] % cfg["ars_every_episodes"] == 0 for r in window)) if uses_ars else 0
+    expected = cfg["gradient_steps"] * int(plan["q_update"].sum())
+    if expected != summary["gradient_steps"]:
+        log(f"  note: {method} seed {seed}: {summary['gradient_steps']} gradient steps, the schedule says {expected}")
+    ars_steps = cfg["ars_steps"] * int(plan["ars_update"].sum()) if METHODS[method][3] else 0
     return {
         "seed": seed,
         "episodes": len(records),
@@ -129,8 +153,8 @@ def measure_run(method: str, cfg: dict, seed: int, out: Path) -> dict:
             "gradient_steps": summary["gradient_steps"],
             "ars_steps": ars_steps,
             "env_steps": env_steps,
-            # One batched forward per step of all n_envs copies (an estimate from the episode lengths).
-            "acting_forwards": summary.get("acting_forwards", math.ceil(env_steps / cfg["n_envs"])),
+            # One batched forward per step of all n_envs copies, estimated from the episode lengths.
+            "acting_forwards": math.ceil(env_steps / cfg["n_envs"]),
         },
         "process_cpu_seconds": round(cpu, 3),
         "process_wall_seconds": round(wall, 3),
@@ -150,34 +174,36 @@ def network_limit(method: str, cfg: dict, counts: dict, seed: int = 0) -> float:
     The batches are random label matrices built before the clock starts, so the figure is what
     the run would cost if acting, replay and bookkeeping were free."""
     from clars.clars_dqn import critic_loss, intrinsic_reward_network, meta_gradient_loss
-    from clars.dqn import gradient_step, td_loss
+    from clars.dqn import adam, gradient_step, td_loss
 
     size, batch_size, n_envs = cfg["grid_size"], cfg["batch_size"], cfg["n_envs"]
+    device = training_device(cfg)
     gen = torch.Generator().manual_seed(seed)
 
     def labels(n):
-        return torch.randint(0, 4, (n, size, size), generator=gen, dtype=torch.int8)
+        return torch.randint(0, 4, (n, size, size), generator=gen, dtype=torch.int8).to(device)
 
     def batch():
         return {"obs": labels(batch_size), "next_obs": labels(batch_size),
-                "action": torch.randint(0, 4, (batch_size,), generator=gen),
-                "reward": torch.randn(batch_size, generator=gen), "done": torch.zeros(batch_size),
-                "g_ex": torch.randn(batch_size, generator=gen)}
+                "action": torch.randint(0, 4, (batch_size,), generator=gen).to(device),
+                "reward": torch.randn(batch_size, generator=gen).to(device),
+                "done": torch.zeros(batch_size, device=device),
+                "g_ex": torch.randn(batch_size, generator=gen).to(device)}
 
     batches = [batch() for _ in range(4)]
     acting = [labels(n_envs) for _ in range(4)]
     switches = METHODS[method][2]
     per = switches is not None and switches.get("per", True)  # PER's importance weights in the loss
-    weights = torch.rand(batch_size, generator=gen) if per else None
-    q_net, target_net = GridCNN(size, size, 4), GridCNN(size, size, 4)
+    weights = torch.rand(batch_size, generator=gen).to(device) if per else None
+    q_net, target_net = GridCNN(size, size, 4).to(device), GridCNN(size, size, 4).to(device)
     target_net.load_state_dict(q_net.state_dict())
-    optimizer = torch.optim.Adam(q_net.parameters(), lr=cfg["learning_rate"])
+    optimizer = adam(q_net.parameters(), cfg["learning_rate"])
     ars = METHODS[method][3]
     if ars:
-        r_eta, critic = intrinsic_reward_network(size), GridCNN(size, size, 1)
-        eta_optimizer = torch.optim.Adam(r_eta.parameters(), lr=cfg["ars_learning_rate"])
-        critic_optimizer = torch.optim.Adam(critic.parameters(), lr=cfg["critic_learning_rate"])
-    copies = torch.arange(n_envs)
+        r_eta, critic = intrinsic_reward_network(size).to(device), GridCNN(size, size, 1).to(device)
+        eta_optimizer = adam(r_eta.parameters(), cfg["ars_learning_rate"])
+        critic_optimizer = adam(critic.parameters(), cfg["critic_learning_rate"])
+    copies = torch.arange(n_envs, device=device)
 
     t0 = time.perf_counter()
     for i in range(counts["gradient_steps"]):
@@ -195,6 +221,8 @@ def network_limit(method: str, cfg: dict, counts: dict, seed: int = 0) -> float:
             greedy = q_net(acting[i % 4]).argmax(1)
             if ars:
                 r_eta(acting[i % 4])[copies, greedy]
+    if device.type == "cuda":
+        torch.cuda.synchronize()  # the clock stops when the queued kernels have run
     return time.perf_counter() - t0
 
 
@@ -255,7 +283,7 @@ def sb3_run(cfg: dict, seed: int, episodes: int, dqn_run: dict) -> dict:
         exploration_fraction=decay_steps / total, exploration_initial_eps=cfg["epsilon_start"],
         exploration_final_eps=cfg["epsilon_end"], max_grad_norm=cfg["max_grad_norm"],
         policy_kwargs={"features_extractor_class": GridFeatures, "net_arch": [], "normalize_images": False},
-        seed=seed, device="cpu", verbose=0)
+        seed=seed, device=str(training_device(cfg)), verbose=0)
     clock = EpisodeClock()
     cpu0, wall0 = time.process_time(), time.perf_counter()
     model.learn(total_timesteps=total, callback=clock)
@@ -263,8 +291,8 @@ def sb3_run(cfg: dict, seed: int, episodes: int, dqn_run: dict) -> dict:
     env.close()
     # SB3 trains after an episode once more than learning_starts steps are stored; the window
     # opens at that episode's end, as the clars window opens with its first Q update.
-    start = next((i for i, s in enumerate(clock.steps) if s > cfg["learning_starts"]), 0)
-    n = len(clock.times) - 1 - start
+    start = next((i for i, s in enumerate(clock.steps) if s > cfg["learning_starts"]), None)
+    n = 0 if start is None else len(clock.times) - 1 - start
     if n <= 0:  # a run too short to have a training phase: time all of it
         start, n = None, len(clock.times)
     t_start = wall0 if start is None else clock.times[start]
@@ -314,29 +342,28 @@ def spread(values) -> dict:
     return {"median": round(statistics.median(values), 4), "min": round(min(values), 4), "max": round(max(values), 4)}
 
 
-def median_counts(runs: list[dict]) -> dict:
-    return {k: int(statistics.median_low([r["counts"][k] for r in runs])) for k in runs[0]["counts"]}
-
-
-def methods_section(runs: dict, limits: dict) -> dict:
+def methods_section(runs: dict) -> dict:
     """Per method: median time per 100 episodes, the ratio to DQN (median of the per-repeat ratios,
-    each pairing the two methods of one repeat) and the network limit."""
+    each pairing the two methods of one repeat) and the network limit (measured right after each
+    run, so a run and its limit see the same machine)."""
     dqn = runs["dqn"]
     section = {}
     for method, method_runs in runs.items():
         seconds = spread([r["seconds_per_100_episodes"] for r in method_runs])
         ratio = spread([r["seconds_per_100_episodes"] / d["seconds_per_100_episodes"]
                         for r, d in zip(method_runs, dqn, strict=True)])
-        limit = limits[method]
+        limit = spread([r["limit"]["seconds_per_100_episodes"] for r in method_runs])
+        multiple = spread([r["limit"]["wall_over_limit"] for r in method_runs])
         section[method] = {
             "label": METHODS[method][0],
             "seconds_per_100_episodes": seconds["median"],
             "spread": [seconds["min"], seconds["max"]],
             "ratio_to_dqn": ratio["median"],
             "ratio_spread": [ratio["min"], ratio["max"]],
-            "limit_seconds_per_100_episodes": limit["seconds_per_100_episodes"],
-            "wall_over_limit": round(seconds["median"] / limit["seconds_per_100_episodes"], 4),
-            "limit_counts": limit["counts"],
+            "limit_seconds_per_100_episodes": limit["median"],
+            "limit_spread": [limit["min"], limit["max"]],
+            "wall_over_limit": multiple["median"],
+            "wall_over_limit_spread": [multiple["min"], multiple["max"]],
             "paper_seconds_per_100_episodes": PAPER_SECONDS.get(method),
             "paper_ratio_to_dqn": round(PAPER_RATIO[method], 4) if method in PAPER_RATIO else None,
             "runs": method_runs,
@@ -390,6 +417,7 @@ def sb3_section(sb3_runs: list[dict] | None, dqn_runs: list[dict], note: str) ->
         "seconds_per_100_episodes": seconds["median"],
         "spread": [seconds["min"], seconds["max"]],
         "clars_dqn_seconds_per_100_episodes": spread([r["seconds_per_100_episodes"] for r in dqn_runs])["median"],
+        "ratio_clars_to_sb3": round(1 / speedup["median"], 4),
         "speedup": speedup["median"],
         "speedup_spread": [speedup["min"], speedup["max"]],
         "note": note,
@@ -397,8 +425,11 @@ def sb3_section(sb3_runs: list[dict] | None, dqn_runs: list[dict], note: str) ->
     }
 
 
-def scale_section(scale_runs: dict) -> dict:
-    """``scale_runs[(size, threads)][method]`` → runs; each figure also as a multiple of size 20, 1 thread."""
+def scale_section(scale_runs: dict, probe: dict, skipped: list[int]) -> dict:
+    """``scale_runs[(size, threads)][method]`` → runs; each figure also as a multiple of size 20, 1 thread.
+
+    ``probe``: seconds of one Q update per thread count, measured before the thread runs; the thread
+    counts in ``skipped`` were too slow (busy cores) to be worth training with."""
     base = {m: spread([r["seconds_per_100_episodes"] for r in scale_runs[(BASE_SIZE, 1)][m]])["median"]
             for m in SCALE_METHODS}
     rows = []
@@ -410,7 +441,13 @@ def scale_section(scale_runs: dict) -> dict:
                            "relative_to_base": round(s["median"] / base[method], 4) if base[method] else None,
                            "parameter_bytes": sum(method_runs[0]["parameter_bytes"].values())}
         rows.append(row)
-    return {"base": {"grid_size": BASE_SIZE, "threads": 1}, "rows": rows}
+    note = "" if not skipped else (
+        f"{' and '.join(map(str, skipped))} threads skipped: one Q update took "
+        f"{', '.join(f'{1000 * probe[n]:.0f} ms' for n in skipped)} against {1000 * probe[1]:.0f} ms with 1 thread "
+        f"(more than {CONTENDED:g}x slower), so other processes hold the cores; rerun on an idle machine.")
+    return {"base": {"grid_size": BASE_SIZE, "threads": 1}, "rows": rows,
+            "q_update_seconds_by_threads": {str(n): v for n, v in probe.items()}, "skipped_threads": skipped,
+            "note": note}
 
 
 def targets_section(result: dict) -> list[dict]:
@@ -421,7 +458,7 @@ def targets_section(result: dict) -> list[dict]:
     for method in ("dqn", "clars_dqn"):
         multiple = methods[method]["wall_over_limit"]
         targets.append({"target": f"{METHODS[method][0]} wall <= {TARGET_LIMIT_MULTIPLE} x network limit",
-                        "measured": multiple, "outside_network_share": round(1 - 1 / multiple, 4),
+                        "measured": multiple, "outside_network_share": round(max(0.0, 1 - 1 / multiple), 4),
                         "met": multiple <= TARGET_LIMIT_MULTIPLE})
     sb3 = result["sb3"]
     targets.append({"target": f"clars DQN >= {TARGET_SB3_SPEEDUP:g}x faster than SB3 DQN",
@@ -465,17 +502,19 @@ def markdown(result: dict) -> str:
         "| Method | s / 100 episodes | ratio to DQN | paper s | paper ratio | network limit s | wall / limit |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
-    for row in result["methods"].values():
+    for row in (result["methods"][m] for m in METHODS):  # the paper's order (the JSON's keys are sorted)
         lines.append(
             f"| {row['label']} | {_fmt(row['seconds_per_100_episodes'])} ({_range(row['spread'])}) "
             f"| {_fmt(row['ratio_to_dqn'], 3)} ({_range(row['ratio_spread'], 3)}) "
             f"| {_fmt(row['paper_seconds_per_100_episodes'])} | {_fmt(row['paper_ratio_to_dqn'], 3)} "
-            f"| {_fmt(row['limit_seconds_per_100_episodes'])} | {_fmt(row['wall_over_limit'], 3)} |")
+            f"| {_fmt(row['limit_seconds_per_100_episodes'])} ({_range(row['limit_spread'])}) "
+            f"| {_fmt(row['wall_over_limit'], 3)} ({_range(row['wall_over_limit_spread'], 3)}) |")
     lines += [
         "",
         "The network limit is the time the run's own number of Q updates (forward, backward, clipping, Adam, "
         "target forward), ARS updates and batched acting forward passes take alone, on pre-built random label "
-        "tensors; wall / limit is how far the training loop is from it.",
+        "tensors, measured right after each run (same machine load); wall / limit (median of the per-run "
+        "ratios) is how far the training loop is from it.",
         "",
         "## ARS-DQN time breakdown (paper Table 5)",
         "",
@@ -484,7 +523,8 @@ def markdown(result: dict) -> str:
     ]
     b = result["breakdown"]
     names = {"ars": "ARS-specific", "network": "DQN network", "other": "other", "total": "total"}
-    for part, row in b["parts"].items():
+    for part in ("ars", "network", "other", "total"):
+        row = b["parts"][part]
         paper = b["paper"].get(part, {"seconds_per_100_episodes": 11.04, "share": 1.0})
         lines.append(f"| {names[part]} | {_fmt(row['seconds_per_100_episodes'])} ({_range(row['spread'])}) "
                      f"| {100 * row['share']:.1f}% | {paper['seconds_per_100_episodes']:.2f} "
@@ -492,7 +532,7 @@ def markdown(result: dict) -> str:
     lines += ["", b["note"], "", "## Parameter memory (paper Table 6)", "",
               "| Method | networks (parameters each) | parameters | MB | ratio to DQN | paper MB |",
               "| --- | --- | --- | --- | --- | --- |"]
-    for row in result["memory"].values():
+    for row in (result["memory"][m] for m in METHODS):
         nets = ", ".join(f"{k} {v['parameters']:,}" for k, v in row["networks"].items())
         lines.append(f"| {row['label']} | {nets} | {row['total_parameters']:,} | {row['total_mb']:.2f} "
                      f"| {row['ratio_to_dqn']:.2f} | {_fmt(row['paper_mb'])} |")
@@ -517,8 +557,15 @@ def markdown(result: dict) -> str:
                      f"| {_fmt(d['seconds_per_100_episodes'])} ({_range(d['spread'])}) | {_fmt(d['relative_to_base'])} "
                      f"| {_fmt(c['seconds_per_100_episodes'])} ({_range(c['spread'])}) "
                      f"| {_fmt(c['relative_to_base'])} |")
-    lines += ["", f"Base: {BASE_SIZE}×{BASE_SIZE}, 1 thread (the runs of the first table). Other sizes use the "
-              "layouts generated at that size and a horizon of 5 × the side.", "", "## Targets", "",
+    for n in result["scale"]["skipped_threads"]:
+        lines.append(f"| {BASE_SIZE}×{BASE_SIZE} | {n} | skipped: cores busy | | skipped | |")
+    probe = ", ".join(f"{n} thread(s) {1000 * v:.1f} ms"
+                      for n, v in result["scale"]["q_update_seconds_by_threads"].items())
+    lines += ["", f"Base: {BASE_SIZE}×{BASE_SIZE}, 1 thread (the runs of the first table); the other rows have "
+              f"{len(result['settings']['scale_seeds'])} repeat(s) (seeds {result['settings']['scale_seeds']}). "
+              "Other sizes use the "
+              "layouts generated at that size and a horizon of 5 × the side. One Q update on a pre-built "
+              f"{BASE_SIZE}×{BASE_SIZE} batch: {probe}. {result['scale']['note']}".rstrip(), "", "## Targets", "",
               "| Target | measured | result |", "| --- | --- | --- |"]
     for t in result["targets"]:
         verdict = "not measured" if t["met"] is None else ("met" if t["met"] else "missed")
@@ -532,21 +579,52 @@ def markdown(result: dict) -> str:
 # The benchmark
 
 
+def bench_config(episodes: int, quick: bool) -> tuple[dict, dict]:
+    """The default config with the benchmark's overrides; returns (config, overrides as applied)."""
+    cfg = load_config()
+    overrides = dict(BENCH_OVERRIDES, **(QUICK_OVERRIDES if quick else {}), episodes=episodes)
+    overrides["learning_starts"] = overrides.get("batch_size", cfg["batch_size"])
+    return validate(dict(cfg, **overrides), "clars bench"), overrides
+
+
+def thread_probe(cfg: dict, threads: int, updates: int = 6) -> float:
+    """Median seconds of one Q update with ``threads`` torch threads (pre-built batch)."""
+    from clars.dqn import adam, gradient_step, td_loss
+
+    torch.set_num_threads(threads)
+    try:
+        size, b = cfg["grid_size"], cfg["batch_size"]
+        q_net, target_net = GridCNN(size, size, 4), GridCNN(size, size, 4)
+        optimizer = adam(q_net.parameters(), cfg["learning_rate"])
+        batch = {"obs": torch.randint(0, 4, (b, size, size), dtype=torch.int8),
+                 "next_obs": torch.randint(0, 4, (b, size, size), dtype=torch.int8),
+                 "action": torch.randint(0, 4, (b,)), "reward": torch.zeros(b), "done": torch.zeros(b)}
+        times = []
+        for _ in range(updates + 2):
+            t0 = time.perf_counter()
+            gradient_step(optimizer, td_loss(q_net, target_net, batch, cfg["gamma"])[0], cfg["max_grad_norm"])
+            times.append(time.perf_counter() - t0)
+        return statistics.median(times[2:])
+    finally:
+        torch.set_num_threads(1)
+
+
 def run_bench(episodes: int, repeats: int, quick: bool = False, workdir: Path | None = None) -> dict:
+    """Every run of the benchmark, in one process; returns the content of bench.json."""
     started = time.perf_counter()
     load_start = os.getloadavg()
-    overrides = dict(BENCH_OVERRIDES, **(QUICK_OVERRIDES if quick else {}), episodes=episodes)
-    cfg = load_config(None, [f"{k}={json.dumps(v)}" for k, v in overrides.items()])
+    cfg, overrides = bench_config(episodes, quick)
     threads = torch.get_num_threads()
     seeds = list(range(repeats))
+    scale_seeds = seeds[:max(1, repeats - 1)]  # one repeat fewer: the 32×32 runs cost 2.5× a 20×20 run
     try:
         import stable_baselines3  # noqa: F401
 
         sb3_note = ("SB3 steps one environment and acts with one forward pass per step; clars steps "
                     f"{cfg['n_envs']} copies with one batched forward. Same CNN (SB3 features extractor + "
-                    "net_arch=[]), batch, buffer, learning rate, gradient steps per episode; SB3's loss is Huber "
-                    "where clars uses the squared TD error (same cost), and its ε decay and target copy are in "
-                    "env steps, set from the clars DQN run of the same seed.")
+                    "net_arch=[]), batch, buffer, learning rate, learning start, gradient steps per episode; "
+                    "SB3's loss is Huber where clars uses the squared TD error (same cost), and its ε decay and "
+                    "target copy are in env steps, set from the clars DQN run of the same seed.")
     except ImportError:
         sb3_note = "skipped: stable-baselines3 is not installed (pip install 'clars[bench]')"
     sb3_available = sb3_note.startswith("SB3")
@@ -555,16 +633,20 @@ def run_bench(episodes: int, repeats: int, quick: bool = False, workdir: Path | 
         tmp = Path(tmp)
         counter = iter(range(10**6))
 
-        def run(method, run_cfg, seed, threads_now=1):
-            torch.set_num_threads(threads_now)
+        def run(method, run_cfg, seed, n_threads=1, limit=False):
+            torch.set_num_threads(n_threads)
             try:
-                out = tmp / f"run{next(counter)}-{method}-s{seed}"
-                result = measure_run(method, run_cfg, seed, out)
+                result = measure_run(method, run_cfg, seed, tmp / f"run{next(counter)}-{method}-s{seed}")
+                if limit:  # right after the run, so that both see the same load on the machine
+                    seconds = network_limit(method, run_cfg, result["counts"])
+                    per_100 = 100 * seconds / result["window_episodes"]
+                    result["limit"] = {"seconds": round(seconds, 4), "seconds_per_100_episodes": round(per_100, 4),
+                                       "wall_over_limit": round(result["seconds_per_100_episodes"] / per_100, 4)}
             finally:
                 torch.set_num_threads(1)
-            log(f"  {method:<10} grid {run_cfg['grid_size']:>2} threads {threads_now} seed {seed}: "
-                f"{result['seconds_per_100_episodes']:7.2f} s / 100 episodes "
-                f"({result['window_episodes']} timed episodes)")
+            log(f"  {method:<10} grid {run_cfg['grid_size']:>2}, {n_threads} thread(s), seed {seed}: "
+                f"{result['seconds_per_100_episodes']:7.2f} s / 100 episodes ({result['window_episodes']} timed)"
+                + (f", {result['limit']['wall_over_limit']:.2f}x its network limit" if limit else ""))
             return result
 
         torch.set_num_threads(1)
@@ -574,33 +656,24 @@ def run_bench(episodes: int, repeats: int, quick: bool = False, workdir: Path | 
             for seed in seeds:
                 log(f"repeat {seed + 1}/{repeats}: methods")
                 for method in METHODS:
-                    runs[method].append(run(method, cfg, seed))
+                    runs[method].append(run(method, cfg, seed, limit=True))
                 if sb3_available:
                     sb3_runs.append(sb3_run(cfg, seed, episodes, runs["dqn"][-1]))
-                    log(f"  sb3_dqn    grid 20 threads 1 seed {seed}: "
+                    log(f"  {'sb3_dqn':<10} grid {cfg['grid_size']:>2}, 1 thread(s), seed {seed}: "
                         f"{sb3_runs[-1]['seconds_per_100_episodes']:7.2f} s / 100 episodes")
 
-            log("network limits")
-            limits = {}
-            for method, method_runs in runs.items():
-                counts = median_counts(method_runs)
-                seconds = network_limit(method, cfg, counts)
-                window = statistics.median_low(r["window_episodes"] for r in method_runs)
-                limits[method] = {"counts": counts, "seconds": round(seconds, 4),
-                                  "seconds_per_100_episodes": round(100 * seconds / window, 4)}
-
-            scale_runs = {(BASE_SIZE, 1): {m: runs[m] for m in SCALE_METHODS}}
             configs = {}
             for size in SCALE_SIZES:
                 if size != BASE_SIZE:
                     folder = tmp / f"maps{size}"
                     write_scale_maps(folder, size, cfg["final_eval_tasks"])
                     configs[size, 1] = scale_config(cfg, size, folder)
-            for n_threads in SCALE_THREADS:
-                if n_threads != 1:
-                    configs[BASE_SIZE, n_threads] = cfg
-            for seed in seeds:
-                log(f"repeat {seed + 1}/{repeats}: scale")
+            probe = {n: round(thread_probe(cfg, n), 5) for n in SCALE_THREADS}
+            skipped = [n for n in SCALE_THREADS if probe[n] > CONTENDED * probe[1]]
+            configs.update({(BASE_SIZE, n): cfg for n in SCALE_THREADS if n != 1 and n not in skipped})
+            scale_runs = {(BASE_SIZE, 1): {m: runs[m] for m in SCALE_METHODS}}
+            for seed in scale_seeds:
+                log(f"repeat {seed + 1}/{len(scale_seeds)}: scale")
                 for (size, n_threads), run_cfg in configs.items():
                     by_method = scale_runs.setdefault((size, n_threads), {m: [] for m in SCALE_METHODS})
                     for method in SCALE_METHODS:
@@ -613,23 +686,24 @@ def run_bench(episodes: int, repeats: int, quick: bool = False, workdir: Path | 
         "schema": "clars-bench/1",
         "machine": {
             "cpu": cpu_model(), "cores": os.cpu_count(), "torch": torch.__version__, "numpy": np.__version__,
-            "python": sys.version.split()[0], "platform": sys.platform, "threads": 1,
+            "python": sys.version.split()[0], "platform": sys.platform, "threads": 1, "device": cfg["device"],
             "load_average_start": [round(x, 2) for x in load_start],
             "load_average_end": [round(x, 2) for x in os.getloadavg()],
             "cpu_share": round(statistics.median(r["process_cpu_seconds"] / r["process_wall_seconds"]
                                                  for r in all_runs), 3),
         },
         "settings": {
-            "episodes": episodes, "repeats": repeats, "seeds": seeds, "quick": quick, "map": cfg["train_map"],
+            "episodes": episodes, "repeats": repeats, "seeds": seeds, "scale_seeds": scale_seeds, "quick": quick,
+            "map": cfg["train_map"],
             "config_overrides": overrides,
             "median_window_start": int(statistics.median(r["window_start_episode"] for r in all_runs)),
             "timed_window": "episodes from the first Q update to the end of the run, from metrics.jsonl wall timers",
         },
-        "methods": methods_section(runs, limits),
+        "methods": methods_section(runs),
         "breakdown": breakdown_section(runs["ars_dqn"]),
         "memory": memory_section(runs),
         "sb3": sb3_section(sb3_runs, runs["dqn"], sb3_note),
-        "scale": scale_section(scale_runs),
+        "scale": scale_section(scale_runs, probe, skipped),
     }
     result["targets"] = targets_section(result)
     result["bench_seconds"] = round(time.perf_counter() - started, 1)

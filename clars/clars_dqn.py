@@ -48,7 +48,7 @@ from clars.common import (
     training_device,
 )
 from clars.curriculum import Curriculum, greedy_success_rate
-from clars.dqn import gradient_step, td_loss
+from clars.dqn import adam, gradient_step, td_loss
 from clars.nets import GridCNN
 from clars.replay import PrioritizedReplayBuffer, ReplayBuffer
 from clars.summary import final_summary
@@ -107,13 +107,13 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     q_net = GridCNN(size, size, 4).to(device)
     target_net = GridCNN(size, size, 4).to(device)
     target_net.load_state_dict(q_net.state_dict())
-    optimizer = torch.optim.Adam(q_net.parameters(), lr=cfg["learning_rate"])
+    optimizer = adam(q_net.parameters(), cfg["learning_rate"])
     nets = {"q": q_net, "target": target_net}
     if switches.ars:
         r_eta = intrinsic_reward_network(size).to(device)
         critic = GridCNN(size, size, 1).to(device)
-        eta_optimizer = torch.optim.Adam(r_eta.parameters(), lr=cfg["ars_learning_rate"])
-        critic_optimizer = torch.optim.Adam(critic.parameters(), lr=cfg["critic_learning_rate"])
+        eta_optimizer = adam(r_eta.parameters(), cfg["ars_learning_rate"])
+        critic_optimizer = adam(critic.parameters(), cfg["critic_learning_rate"])
         nets.update(r_eta=r_eta, critic=critic)
     extra_fields = ("r_in", "g_ex") if switches.ars else ()
     if switches.per:

@@ -202,7 +202,7 @@ class Collector:
         copies = torch.arange(n, device=self.device)
         labels = build_labels(self.obstacles, torch.zeros(n, dtype=torch.long, device=self.device),
                               torch.from_numpy(env.agent).to(self.device), torch.from_numpy(env.goal).to(self.device))
-        with torch.inference_mode():
+        with (timers("network") if timers else contextlib.nullcontext()), torch.inference_mode():
             greedy = q_net(labels).argmax(1).cpu().numpy()
         explore = self.rng.random(n) < epsilon
         actions = np.where(explore, self.rng.integers(4, size=n), greedy)

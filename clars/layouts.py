@@ -60,7 +60,7 @@ import numpy as np
 
 from clars import mapfile, oracle
 
-DEFAULT_SIZE = 20
+DEFAULT_SIZE = 16
 N_TASKS = 300  # tasks per layout in maps/<layout>.tasks.csv
 TASK_SEED = 2026  # task set of layout i is drawn from np.random.default_rng([TASK_SEED, i])
 REPO_ROOT = Path(__file__).resolve().parents[1]

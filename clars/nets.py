@@ -50,7 +50,7 @@ def build_labels(obstacles: torch.Tensor, map_id: torch.Tensor, agent: torch.Ten
     ``obstacles``: (M, H, W) int8 obstacle grids of the M maps a run uses (the curriculum's stages);
     ``map_id``: (B,) index into them; ``agent``, ``goal``: (B, 2) cells. Returns (B, H, W) int8.
     """
-    labels = obstacles[map_id.long()].clone()
+    labels = obstacles[map_id.long()]  # advanced indexing copies: the obstacle grids stay untouched
     rows = torch.arange(len(map_id))
     labels[rows, goal[:, 0].long(), goal[:, 1].long()] = GOAL
     labels[rows, agent[:, 0].long(), agent[:, 1].long()] = AGENT

@@ -15,9 +15,9 @@ def final_summary(method: str, cfg: dict, seed: int, q_net, stage: Stage, timers
     ``nets`` are the networks the method keeps during training (for DQN the Q and target networks),
     counted for the paper's Table 6.
     """
+    wall = timers.snapshot()  # training time only: the evaluation below is not part of it
     tasks = read_tasks(tasks_path(stage.path))[: cfg["final_eval_tasks"]]
     rollouts = run_greedy(q_net, stage.blocked, tasks[:, 0:2], tasks[:, 2:4], cfg["max_steps"], rewards_of(cfg))
-    wall = timers.snapshot()
     return {
         "method": method,
         "seed": seed,

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import clars  # noqa: F401 - registers clars/GridPath-v0
 from clars.env import AGENT, GOAL, OBSTACLE, GridPathEnv, Rewards, TaskError, TaskSampler, VecGridPath
-from clars.layouts import LAYOUTS
+from clars.layouts import DEFAULT_SIZE, LAYOUTS
 from clars.mapfile import MAPS_DIR
 
 
@@ -25,7 +25,7 @@ def test_check_env_every_layout(layout):
 def test_make_accepts_a_path():
     env = gym.make("clars/GridPath-v0", map=str(MAPS_DIR / "leaf.map"))
     obs, _ = env.reset(seed=1)
-    assert obs.shape == (20, 20) and obs.dtype == np.int8
+    assert obs.shape == (DEFAULT_SIZE, DEFAULT_SIZE) and obs.dtype == np.int8
 
 
 def rollout(env, seed, actions):
@@ -52,8 +52,9 @@ def test_same_seed_same_resets_and_rollouts():
 
 def test_observation_is_the_label_matrix():
     env = GridPathEnv("fishbone")
-    obs, _ = env.reset(options={"start": (19, 10), "goal": (0, 0)})
-    assert obs[19, 10] == AGENT and obs[0, 0] == GOAL
+    bottom_centre = (DEFAULT_SIZE - 1, DEFAULT_SIZE // 2)  # the P&D aisle, free in every layout
+    obs, _ = env.reset(options={"start": bottom_centre, "goal": (0, 0)})
+    assert obs[bottom_centre] == AGENT and obs[0, 0] == GOAL
     assert np.array_equal(obs == OBSTACLE, env.blocked)
     assert set(np.unique(obs)) <= {0, 1, 2, 3}
 
@@ -68,7 +69,7 @@ def test_rewards_and_termination():
     assert env.step(3)[1:4] == (-0.5, False, False)
     _, reward, terminated, truncated, info = env.step(3)
     assert (reward, terminated, truncated, info["success"]) == (3.0, True, False, True)
-    env.reset(options={"start": (5, 5), "goal": (0, 19)})
+    env.reset(options={"start": (5, 5), "goal": (0, DEFAULT_SIZE - 1)})
     for _ in range(2):
         assert env.step(1)[3] is False
     assert env.step(1)[2:4] == (False, True)  # truncated at max_steps
@@ -88,7 +89,7 @@ def test_moving_into_an_obstacle_is_a_collision():
 @pytest.mark.parametrize("options, problem", [
     ({"start": (0, 0), "goal": (0, 0)}, "same cell"),
     ({"start": (-1, 0), "goal": (0, 1)}, "outside"),
-    ({"start": (0, 0), "goal": (20, 1)}, "outside"),
+    ({"start": (0, 0), "goal": (DEFAULT_SIZE, 1)}, "outside"),
     ({"start": (0, 0)}, "both"),
 ])
 def test_fixed_task_is_validated(options, problem):
@@ -131,11 +132,11 @@ def test_render_modes():
     env = GridPathEnv("rectangular", render_mode="rgb_array")
     env.reset(seed=3)
     image = env.render()
-    assert image.shape == (20 * 16, 20 * 16, 3) and image.dtype == np.uint8
+    assert image.shape == (DEFAULT_SIZE * 16, DEFAULT_SIZE * 16, 3) and image.dtype == np.uint8
     env = GridPathEnv("rectangular", render_mode="ansi")
     env.reset(seed=3)
     text = env.render()
-    assert text.count("A") == 1 and text.count("G") == 1 and len(text.splitlines()) == 20
+    assert text.count("A") == 1 and text.count("G") == 1 and len(text.splitlines()) == DEFAULT_SIZE
 
 
 def test_batched_env_matches_single_envs_step_for_step():

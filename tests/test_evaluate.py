@@ -11,6 +11,7 @@ from safetensors.torch import save_file
 from clars.cli import main
 from clars.errors import ClarsError
 from clars.evaluate import evaluate, load_intrinsic, load_policy
+from clars.layouts import DEFAULT_SIZE
 from clars.mapfile import MAPS_DIR, load_map, read_tasks, tasks_path, write_map, write_tasks
 from clars.nets import GridCNN
 from clars.oracle import shortest_path_length
@@ -41,12 +42,12 @@ def write_model(folder, nets: dict, method="dqn"):
     """Replace a run's model with ``nets``, in the format `RunDir.finish` writes."""
     tensors = {f"{name}.{k}": v.contiguous() for name, net in nets.items() for k, v in net.state_dict().items()}
     save_file(tensors, str(folder / "model.safetensors"),
-              metadata={"method": method, "grid_size": "20", "networks": ",".join(nets)})
+              metadata={"method": method, "grid_size": str(DEFAULT_SIZE), "networks": ",".join(nets)})
 
 
 def always(action: int) -> GridCNN:
     """A Q-network whose greedy action is always ``action`` (0 up, 1 down, 2 left, 3 right)."""
-    net = GridCNN(20, 20, 4)
+    net = GridCNN(DEFAULT_SIZE, DEFAULT_SIZE, 4)
     with torch.no_grad():
         net.head[-1].weight.zero_()
         net.head[-1].bias.copy_(torch.eye(4)[action])
@@ -79,19 +80,20 @@ def test_round_trip_json(run, tmp_path):
 def test_scores_of_a_known_policy(run, tmp_path):
     """"Always right" on the blank map: straight-right tasks succeed in their optimal length, the
     others crash into the east wall; APL counts the crash as the run's max_steps."""
+    assert DEFAULT_SIZE == 16  # the hand-computed lengths below are for a 16-wide map
     folder = copy_run(run, tmp_path / "right")
     write_model(folder, {"q": always(3)})
     summary = json.loads((folder / "summary.json").read_text())
     summary["config"]["max_steps"] = 30
     (folder / "summary.json").write_text(json.dumps(summary))
     tasks = tmp_path / "blank.tasks.csv"
-    write_tasks(tasks, np.array([[5, 2, 5, 9, 7], [5, 2, 6, 9, 8], [0, 0, 0, 19, 19], [3, 3, 2, 3, 1]]))
+    write_tasks(tasks, np.array([[5, 2, 5, 9, 7], [5, 2, 6, 9, 8], [0, 0, 0, 15, 15], [3, 3, 2, 3, 1]]))
     result = evaluate(folder, "blank", tasks=tasks)
     assert [t["success"] for t in result["tasks"]] == [True, False, True, False]
     assert [t["collided"] for t in result["tasks"]] == [False, True, False, True]
-    assert [t["length"] for t in result["tasks"]] == [7, 18, 19, 17]  # the crash is a step of its own
+    assert [t["length"] for t in result["tasks"]] == [7, 14, 15, 13]  # the crash is a step of its own
     assert result["success_rate"] == 0.5
-    assert result["average_path_length"] == pytest.approx((7 + 30 + 19 + 30) / 4)
+    assert result["average_path_length"] == pytest.approx((7 + 30 + 15 + 30) / 4)
     assert result["spl"] == pytest.approx(0.5)
     assert result["max_steps"] == 30
 
@@ -122,7 +124,7 @@ def test_cli_on_a_map_path_uses_its_own_tasks(run, tmp_path, capsys):
 
 
 def test_cli_random_tasks_on_a_new_map(run, tmp_path):
-    blocked = np.zeros((20, 20), bool)
+    blocked = np.zeros((DEFAULT_SIZE, DEFAULT_SIZE), bool)
     blocked[5:15, 10] = True  # a wall in the middle of an empty room
     write_map(tmp_path / "room.map", blocked)
     out = tmp_path / "room.json"
@@ -146,7 +148,7 @@ def expect_exit_2(argv, capsys, *needles):
 def test_cli_size_mismatch(run, tmp_path, capsys):
     write_map(tmp_path / "small.map", np.zeros((12, 12), bool))
     expect_exit_2(["evaluate", "--checkpoint", str(run), "--map", str(tmp_path / "small.map"), "--n-tasks", "3"],
-                  capsys, "small.map", "12x12", "20x20")
+                  capsys, "small.map", "12x12", f"{DEFAULT_SIZE}x{DEFAULT_SIZE}")
 
 
 def test_cli_corrupt_model(run, tmp_path, capsys):
@@ -160,7 +162,7 @@ def test_cli_corrupt_model(run, tmp_path, capsys):
 
 
 def test_cli_missing_task_file(run, tmp_path, capsys):
-    write_map(tmp_path / "bare.map", np.zeros((20, 20), bool))
+    write_map(tmp_path / "bare.map", np.zeros((DEFAULT_SIZE, DEFAULT_SIZE), bool))
     expect_exit_2(["evaluate", "--checkpoint", str(run), "--map", str(tmp_path / "bare.map")],
                   capsys, "bare.tasks.csv", "--n-tasks")
 
@@ -192,12 +194,13 @@ def test_load_policy_errors(run, tmp_path, damage, needle):
     elif damage == "empty_model":
         model.write_bytes(b"")
     elif damage == "wrong_keys":
-        save_file({"q.features.0.weight": torch.zeros(16, 3, 3, 3)}, str(model), metadata={"grid_size": "20"})
+        save_file({"q.features.0.weight": torch.zeros(16, 3, 3, 3)}, str(model),
+                  metadata={"grid_size": str(DEFAULT_SIZE)})
     elif damage == "wrong_shape":
-        write_model(folder, {"q": GridCNN(12, 12, 4)})  # metadata still says 20
+        write_model(folder, {"q": GridCNN(12, 12, 4)})  # metadata still says DEFAULT_SIZE
     elif damage == "stray_tensor":
         tensors = {f"q.{k}": v for k, v in always(0).state_dict().items()} | {"extra.w": torch.zeros(2)}
-        save_file(tensors, str(model), metadata={"grid_size": "20", "networks": "q"})
+        save_file(tensors, str(model), metadata={"grid_size": str(DEFAULT_SIZE), "networks": "q"})
     with pytest.raises(ClarsError, match=needle) as err:
         load_policy(folder)
     assert "\n" not in str(err.value) and str(folder) in str(err.value)
@@ -205,15 +208,15 @@ def test_load_policy_errors(run, tmp_path, damage, needle):
 
 def test_load_policy_and_intrinsic(run, tmp_path):
     q_net, summary = load_policy(run)
-    assert summary["method"] == "dqn" and (q_net.height, q_net.width) == (20, 20)
+    assert summary["method"] == "dqn" and (q_net.height, q_net.width) == (DEFAULT_SIZE, DEFAULT_SIZE)
     assert load_intrinsic(run) is None
 
     folder = copy_run(run, tmp_path / "ars")
-    r_eta = GridCNN(20, 20, 4, bound=True)
+    r_eta = GridCNN(DEFAULT_SIZE, DEFAULT_SIZE, 4, bound=True)
     write_model(folder, {"q": q_net, "r_eta": r_eta}, method="clars_dqn")
     loaded = load_intrinsic(folder)
     assert loaded.bound
-    labels = torch.randint(0, 2, (3, 20, 20), dtype=torch.int8)
+    labels = torch.randint(0, 2, (3, DEFAULT_SIZE, DEFAULT_SIZE), dtype=torch.int8)
     with torch.no_grad():
         assert torch.equal(loaded(labels), r_eta(labels))
         assert loaded(labels).abs().max() < 1

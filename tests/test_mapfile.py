@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from clars import layouts, mapfile, oracle
 from clars.errors import ClarsError
+from clars.layouts import DEFAULT_SIZE
 from clars.mapfile import MapError
 
 LAYOUT_MAPS = {name: make(layouts.DEFAULT_SIZE) for name, make in layouts.LAYOUTS.items()}
@@ -99,7 +100,7 @@ def test_errors_without_a_line(tmp_path):
 
 def test_load_map_names_and_paths(tmp_path):
     name, blocked = mapfile.load_map("fishbone")
-    assert name == "fishbone" and blocked.shape == (20, 20)
+    assert name == "fishbone" and blocked.shape == (DEFAULT_SIZE, DEFAULT_SIZE)
     path = tmp_path / "mine.map"
     mapfile.write_map(path, np.zeros((2, 2), dtype=bool))
     assert mapfile.load_map(path)[0] == "mine"
@@ -113,7 +114,7 @@ def test_check_map_cli(tmp_path, capsys):
     mapfile.write_map(path, LAYOUT_MAPS["fishbone"])
     assert layouts.cli_check_map(argparse.Namespace(path=str(path))) == 0
     free = int((~LAYOUT_MAPS["fishbone"]).sum())
-    assert capsys.readouterr().out == f"{path}: ok 20x20, {free} free cells\n"
+    assert capsys.readouterr().out == f"{path}: ok {layouts.DEFAULT_SIZE}x{layouts.DEFAULT_SIZE}, {free} free cells\n"
     with pytest.raises(MapError):
         layouts.cli_check_map(argparse.Namespace(path=str(tmp_path / "absent.map")))
 

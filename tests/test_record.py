@@ -14,6 +14,7 @@ import clars.record
 from clars.cli import main
 from clars.env import ACTION_NAMES, label_matrix
 from clars.evaluate import load_policy
+from clars.layouts import DEFAULT_SIZE
 from clars.mapfile import MAPS_DIR, load_map, read_tasks, write_map
 from clars.nets import GridCNN
 from clars.record import record
@@ -41,10 +42,10 @@ def ars_run(run, tmp_path_factory):
     shutil.copytree(run, folder)
     q_net, _ = load_policy(run)
     torch.manual_seed(0)
-    nets = {"q": q_net, "r_eta": GridCNN(20, 20, 4, bound=True)}
+    nets = {"q": q_net, "r_eta": GridCNN(DEFAULT_SIZE, DEFAULT_SIZE, 4, bound=True)}
     tensors = {f"{name}.{k}": v.contiguous() for name, net in nets.items() for k, v in net.state_dict().items()}
     save_file(tensors, str(folder / "model.safetensors"),
-              metadata={"method": "clars_dqn", "grid_size": "20", "networks": "q,r_eta"})
+              metadata={"method": "clars_dqn", "grid_size": str(DEFAULT_SIZE), "networks": "q,r_eta"})
     return folder, nets
 
 
@@ -117,7 +118,7 @@ def test_ars_recording_has_intrinsic_rewards(ars_run, tmp_path):
 
 
 def test_map_without_tasks_uses_seeded_random_tasks(run, tmp_path):
-    blocked = np.zeros((20, 20), bool)
+    blocked = np.zeros((DEFAULT_SIZE, DEFAULT_SIZE), bool)
     blocked[10, 2:18] = True
     write_map(tmp_path / "hall.map", blocked)
     a = record(run, tmp_path / "hall.map", 2, 5, tmp_path / "a.rrd")

@@ -5,11 +5,11 @@
 # workflow/schemas/config.schema.yaml.
 
 # ---- environment (section 2) ----
-grid_size: 20              # ours: the layouts' side; big enough that all eight stay recognizable, small enough for a 2-core laptop
+grid_size: 16              # ours: the layouts' side; the smallest at which all eight stay recognizable (see paper_figures/layouts.png); one update costs ~0.7x a 20x20 one
 collision_penalty: 1.0     # ours: λ1; the same magnitude as the goal reward, so crashing is as bad as reaching is good
 goal_reward: 1.0           # ours: λ2
 step_penalty: 0.01         # ours: λ3; a 100-step walk costs as much as one collision
-max_steps: 100             # ours: 5 × grid_size; longer than any optimal path in the eight layouts (the longest is under 60)
+max_steps: 80              # ours: 5 × grid_size; longer than any optimal path in the eight layouts
 
 # ---- shared by every method (section 4: "the same network architecture and hyperparameters") ----
 episodes: 3000             # ours: training episodes per run, sized for the 120-minute default pipeline on 2 cores
@@ -17,10 +17,10 @@ n_envs: 16                 # ours: copies of the map stepped together; acting is
 gamma: 0.95                # ours: at 0.99 the action gaps (≈1−γ²) drown in approximation error: a 5×5 blank map reached SR 0.37 vs 0.95 at γ=0.95
 learning_rate: 0.0005      # ours: Adam step size of the Q-network, fast enough for the short default budget
 batch_size: 64             # ref: CleanRL dqn.py uses 128; ours 64, the batch the cost figures in DESIGN.md assume
-buffer_size: 50000         # ours: holds the last ~1500 episodes of a run at typical lengths
+buffer_size: 50000         # ours: about the last 1000 episodes at typical lengths
 learning_starts: 500       # ours: transitions collected before the first gradient step
 update_every_episodes: 1   # ours: N_π of Algorithm 1 (Q-network updated every N_π episodes)
-gradient_steps: 8          # ours: N_Q of Algorithm 1 (gradient steps per Q update)
+gradient_steps: 6          # ours: N_Q of Algorithm 1 (gradient steps per Q update); sized with `episodes` for the 120-minute budget
 target_update_steps: 500   # ref: CleanRL dqn.py hard target-network copy every 500 steps
 epsilon_start: 1.0         # ref: CleanRL dqn.py
 epsilon_end: 0.05          # ref: CleanRL dqn.py

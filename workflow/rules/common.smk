@@ -14,8 +14,8 @@ ROLLOUT_SEED = SEEDS[0]
 
 for _layout in [*LAYOUTS, config["train_map"], *config["curriculum_stages"]]:
     if not re.fullmatch(r"[A-Za-z0-9_]+", _layout):
-        raise WorkflowError(f"workflow/config.yaml: layout {_layout!r}: the pipeline takes layout names "
-                            "from maps/ (a path works for clars train and clars evaluate by hand)")
+        raise WorkflowError(f"config: layout {_layout!r}: the pipeline takes layout names from maps/ "
+                            "(a .map path works for clars train and clars evaluate by hand)")
 
 # clars train reads workflow/config.yaml; every training key Snakemake's config changes (through
 # --configfile, --config or a profile) is passed to it with --set, so runs train on exactly the
@@ -46,7 +46,6 @@ def evals(runs, layouts=LAYOUTS):
 
 ABLATION = pipeline.ablation_runs(config)
 SENSITIVITY = pipeline.sensitivity_runs(config)
-ARS_RUNS = [run for run in RUNS.values() if run.has_ars]
 
 TABLE_FILES = [f"{R}/tables/{name}.{ext}" for name in pipeline.TABLES for ext in pipeline.TABLE_FORMATS]
 FIGURE_FILES = [f"{F}/{name}.{ext}" for name in pipeline.FIGURES for ext in pipeline.FIGURE_FORMATS]

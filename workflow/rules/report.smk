@@ -9,6 +9,11 @@ ARS_SENSITIVITY = list(SENSITIVITY["ars_dqn"].values())
 FIRST_SEED_MODELS = {run.id: run_files(run.id, ROLLOUT_SEED, "model.safetensors", "summary.json")
                      for run in RUNS.values()}
 
+# A script's own code and the modules it imports are inputs: editing one redoes its outputs.
+def scripts(name):
+    return [f"workflow/scripts/{name}.py", "workflow/scripts/analysis.py", "workflow/scripts/pipeline.py"]
+
+
 VERIFY_DIR = "build/verify/" + re.sub(r"[^A-Za-z0-9_.-]+", "_", R)  # re-derived files, for a look after a diff
 
 FIGURE_INPUTS = {
@@ -20,7 +25,7 @@ FIGURE_INPUTS = {
     "fig_intrinsic_reward": [f for run in [ABLATION["full"], *ARS_SENSITIVITY] for f in FIRST_SEED_MODELS[run.id]]
     + [pipeline.map_file(config["train_map"]), pipeline.tasks_file(config["train_map"])],
     "fig_trajectories": [f for run in MAIN.values() for f in FIRST_SEED_MODELS[run.id]]
-    + [pipeline.tasks_file(layout) for layout in pipeline.unseen_layouts(config)],
+    + [f for layout in pipeline.unseen_layouts(config) for f in (pipeline.map_file(layout), pipeline.tasks_file(layout))],
 }
 
 
@@ -30,7 +35,7 @@ rule effective_config:
     output:
         f"{R}/config.yaml",
     params:
-        config=pipeline.config_json(config),
+        config=pipeline.config_json(config, order=BASE_CONFIG),
     log:
         f"{R}/logs/effective_config.log",
     shell:
@@ -39,6 +44,7 @@ rule effective_config:
 
 rule tables:
     input:
+        scripts("tables"),
         config=f"{R}/config.yaml",
         runs=ALL_SUMMARIES + ALL_EVALS + ALL_METRICS,
     output:
@@ -55,6 +61,7 @@ rule tables:
 
 rule claims:
     input:
+        scripts("claims"),
         config=f"{R}/config.yaml",
         runs=ALL_SUMMARIES + ALL_EVALS + ALL_METRICS,
     output:
@@ -71,6 +78,7 @@ rule claims:
 
 rule figure:
     input:
+        scripts("figures"),
         config=f"{R}/config.yaml",
         runs=lambda wc: FIGURE_INPUTS[wc.figure],
     output:

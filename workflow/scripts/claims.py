@@ -89,21 +89,23 @@ class Claim:
 
     @property
     def paper_in_ci(self) -> bool | None:
-        if self.paper is None or math.isnan(self.estimate.lo):
-            return None
+        if self.paper is None or self.kind == "exact" or math.isnan(self.estimate.lo):
+            return None  # an exact claim's verdict already is the comparison with the paper
         return self.estimate.lo <= self.paper <= self.estimate.hi
 
 
 def _format(x: float, unit: str) -> str:
     if x is None or math.isnan(x):
         return "n/a"
-    return f"{x:+.1f}" if unit in ("pp", "%") else f"{x:.3g}" if unit == "ratio" else f"{x:+.3f}"
+    return f"{x:+.1f}" if unit in ("pp", "%") else f"{x:.3f}" if unit == "ratio" else f"{x:+.3f}"
 
 
 def measured(claim: Claim) -> str:
     est, unit = claim.estimate, claim.unit
     suffix = {"pp": " pp", "%": " %", "ratio": "×", "return": ""}[unit]
-    if math.isnan(est.lo) or est.lo == est.hi:
+    if math.isnan(est.lo):  # a ratio over a resample with a zero mean
+        return f"{_format(est.mean, unit)}{suffix} [interval undefined]"
+    if est.lo == est.hi:
         return _format(est.mean, unit) + suffix
     return f"{_format(est.mean, unit)}{suffix} [{_format(est.lo, unit)}, {_format(est.hi, unit)}]"
 

@@ -211,7 +211,9 @@ def fig_intrinsic_reward(res: Results, out_dir):
         action = np.where(free, np.nanargmax(np.where(np.isnan(grid), -np.inf, grid), axis=0), 0)
         rr, cc = np.nonzero(free)
         move = MOVES[action[rr, cc]]
-        row[4].quiver(cc, rr, move[:, 1], -move[:, 0], angles="uv", scale=28, width=0.004, color="k")
+        # angles="uv": (u, v) is a direction on screen, so up (row − 1) is v = +1 although rows grow downwards
+        row[4].quiver(cc, rr, move[:, 1], -move[:, 0], angles="uv", pivot="middle", scale_units="xy", scale=1.4,
+                      width=0.006, headwidth=4, color="k")
         row[4].set_title("max over actions, and its action", fontsize=8)
         for ax in row:
             ax.plot(goal[1], goal[0], marker="*", color="gold", ms=11, mec="k")

@@ -172,5 +172,7 @@ def training_inputs(run: Run, config: dict) -> list[str]:
     return [*files, tasks_file(config["train_map"])]
 
 
-def config_json(config: dict) -> str:
-    return json.dumps(config, sort_keys=False)
+def config_json(config: dict, order: dict | None = None) -> str:
+    """The config as JSON, keys in ``order``'s order (the base file's) and any others after."""
+    keys = [*(k for k in (order or {}) if k in config), *(k for k in config if k not in (order or {}))]
+    return json.dumps({k: config[k] for k in keys})

@@ -83,7 +83,8 @@ def provenance(results_dir, config_path) -> dict:
             machines[machine] = machines.get(machine, 0) + 1
     per_rule = {}
     for key, bench in jobs.items():
-        rule = per_rule.setdefault(key.split("/")[0], {"jobs": 0, "total_s": 0.0, "max_s": 0.0})
+        name = {"train": "train", "eval": "evaluate"}[key.split("/")[0]]  # the Snakemake rule
+        rule = per_rule.setdefault(name, {"jobs": 0, "total_s": 0.0, "max_s": 0.0})
         rule["jobs"] += 1
         rule["total_s"] = round(rule["total_s"] + (bench["s"] or 0.0), 3)
         rule["max_s"] = max(rule["max_s"], bench["s"] or 0.0)

@@ -67,7 +67,7 @@ def _number(x, column: Column) -> str:
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "n/a"
     if isinstance(x, float | int) and not isinstance(x, bool):
-        return format(x * column.scale, column.fmt)
+        return format(x * column.scale if column.scale != 1.0 else x, column.fmt)
     return str(x)
 
 

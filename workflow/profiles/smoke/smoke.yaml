@@ -11,6 +11,8 @@ curriculum_eval_every: 10
 curriculum_eval_tasks: 10
 curriculum_threshold: 0.0  # advance at every evaluation, so all three curriculum stages are trained on
 seeds: [0, 1]            # two seeds: the smallest number for which intervals and verdicts are computed
+sensitivity_weights: [0.1, 0.5]                # two weights keep every weight claim; 10 configurations, not 12
+eval_layouts: [fishbone, chevron, leaf]        # the training map and two unseen ones (each evaluation job loads torch)
 rollout_episodes: 1
 bootstrap_samples: 200
 smoothing_window: 5
