@@ -283,8 +283,10 @@ def to_numpy(obj):
 
 class RunDir:
     """The files of one training run: metrics written as the run goes, checkpoints, the final model
-    and summary. The metrics file only gets its final name when the run finishes, so an interrupted
-    run never leaves an output that looks complete."""
+    and summary. The metrics file only gets its final name when the run finishes, and the summary,
+    written last, marks a finished run, so an interrupted run never leaves an output that looks
+    complete. A checkpoint carries the metrics lines written up to it, so resuming needs nothing
+    else from the folder."""
 
     def __init__(self, out: str | Path, resume: bool):
         self.out = Path(out)
@@ -294,43 +296,43 @@ class RunDir:
         self.out.mkdir(parents=True, exist_ok=True)
         self.checkpoint = self.out / CHECKPOINT
         self.resume = resume and self.checkpoint.exists()
-        if not self.resume:
-            self.partial.unlink(missing_ok=True)
+        self.lines: list[str] = []
         self.progress = None
+        self._file = None
 
     def load_checkpoint(self) -> dict:
         try:
             state = torch.load(self.checkpoint, weights_only=True, map_location="cpu")
             state["rng"] = json.loads(state["rng"])
+            self.lines = state.pop("metrics").splitlines(keepends=True)
         except Exception as err:  # any unreadable or foreign file is the same user-facing problem
             raise TrainingError(f"{self.checkpoint}: not a readable clars checkpoint ({type(err).__name__})") from None
-        # Keep exactly the metrics lines the checkpoint had written; later ones are replayed.
-        lines = self.partial.read_text().splitlines(keepends=True)[: state["episode"]] if self.partial.exists() else []
-        if len(lines) != state["episode"]:
-            raise TrainingError(f"{self.partial}: has {len(lines)} lines, checkpoint is at episode {state['episode']}")
-        with atomic_path(self.partial) as tmp:
-            tmp.write_text("".join(lines))
+        if len(self.lines) != state["episode"]:
+            raise TrainingError(f"{self.checkpoint}: holds {len(self.lines)} metrics lines for episode {state['episode']}")
         return state
 
     def save_checkpoint(self, state: dict, rng: np.random.Generator):
         self._log_file().flush()
-        state = dict(to_tensors(state), rng=json.dumps(rng.bit_generator.state))
+        state = dict(to_tensors(state), rng=json.dumps(rng.bit_generator.state), metrics="".join(self.lines))
         with atomic_path(self.checkpoint) as tmp:
             torch.save(state, tmp)
 
     def _log_file(self):
-        if not hasattr(self, "_file"):
+        if self._file is None:  # the lines so far (none, or a checkpoint's) start the file afresh
+            atomic_write(self.partial, "".join(self.lines))
             self._file = open(self.partial, "a", encoding="utf-8")  # noqa: SIM115 - closed in finish()
         return self._file
 
     def log(self, record: dict):
-        self._log_file().write(json.dumps(record, sort_keys=True) + "\n")
+        line = json.dumps(record, sort_keys=True) + "\n"
+        self._log_file().write(line)
+        self.lines.append(line)
 
     def start_progress(self, total: int, initial: int, desc: str):
         self.progress = tqdm(total=total, initial=initial, desc=desc, unit="ep", disable=not sys.stderr.isatty())
 
     def finish(self, nets: dict, summary: dict):
-        """Write the model (weights only) and the summary, then give the metrics their final name."""
+        """Write the model (weights only), give the metrics their final name, then the summary."""
         self._log_file().close()
         if self.progress:
             self.progress.close()

@@ -177,6 +177,7 @@ def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path
     with pytest.raises(Interrupt):
         train(cfg, 1, tmp_path / "cut")
     assert not (tmp_path / "cut" / SUMMARY).exists() and not (tmp_path / "cut" / METRICS).exists()
+    (tmp_path / "cut" / f"{METRICS}.partial").unlink()  # the checkpoint alone is enough to resume
     monkeypatch.setattr("clars.common.RunDir.save_checkpoint", original)
     resumed = train(cfg, 1, tmp_path / "cut", resume=True)
 

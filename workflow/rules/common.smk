@@ -24,6 +24,13 @@ BASE_CONFIG = pipeline.read_yaml("workflow/config.yaml")
 TRAIN_OVERRIDES = pipeline.overrides(config, BASE_CONFIG)
 
 
+def settled(files):
+    """Inputs whose modification time is ignored (Snakemake's ancient): a fresh clone checks files
+    out in any order, and committed runs must not look stale because a map was written later.
+    A job whose inputs are rebuilt in the same invocation still reruns."""
+    return [ancient(f) for f in files]
+
+
 def run_dir(run_id, seed):
     return f"{R}/runs/{run_id}/seed{seed}"
 

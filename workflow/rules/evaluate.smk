@@ -4,9 +4,9 @@
 
 rule evaluate:
     input:
-        run_files("{run_id}", "{seed}", "model.safetensors", "summary.json"),
-        map="maps/{layout}.map",
-        tasks="maps/{layout}.tasks.csv",
+        settled(run_files("{run_id}", "{seed}", "model.safetensors", "summary.json")),
+        map=ancient("maps/{layout}.map"),
+        tasks=ancient("maps/{layout}.tasks.csv"),
     output:
         f"{R}/eval/{{run_id}}/seed{{seed}}/{{layout}}.json",
     params:
@@ -22,8 +22,8 @@ rule evaluate:
 
 rule record:
     input:
-        lambda wc: run_files(MAIN[wc.method].id, ROLLOUT_SEED, "model.safetensors", "summary.json"),
-        map="maps/{layout}.map",
+        lambda wc: settled(run_files(MAIN[wc.method].id, ROLLOUT_SEED, "model.safetensors", "summary.json")),
+        map=ancient("maps/{layout}.map"),
     output:
         f"{R}/rollouts/{{method}}/{{layout}}.rrd",
     params:

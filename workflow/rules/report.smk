@@ -46,7 +46,7 @@ rule tables:
     input:
         scripts("tables"),
         config=f"{R}/config.yaml",
-        runs=ALL_SUMMARIES + ALL_EVALS + ALL_METRICS,
+        runs=settled(ALL_SUMMARIES + ALL_EVALS + ALL_METRICS),
     output:
         TABLE_FILES,
     params:
@@ -63,7 +63,7 @@ rule claims:
     input:
         scripts("claims"),
         config=f"{R}/config.yaml",
-        runs=ALL_SUMMARIES + ALL_EVALS + ALL_METRICS,
+        runs=settled(ALL_SUMMARIES + ALL_EVALS + ALL_METRICS),
     output:
         claims=f"{R}/CLAIMS.md",
         csv=f"{R}/tables/claims.csv",
@@ -80,7 +80,7 @@ rule figure:
     input:
         scripts("figures"),
         config=f"{R}/config.yaml",
-        runs=lambda wc: FIGURE_INPUTS[wc.figure],
+        runs=lambda wc: settled(FIGURE_INPUTS[wc.figure]),
     output:
         png=f"{F}/{{figure}}.png",
         pdf=f"{F}/{{figure}}.pdf",
@@ -99,8 +99,8 @@ rule provenance:
     time of every job (from the benchmark files)."""
     input:
         config=f"{R}/config.yaml",
-        summaries=ALL_SUMMARIES,
-        benchmarks=TRAIN_BENCHMARKS + EVAL_BENCHMARKS,
+        summaries=settled(ALL_SUMMARIES),
+        benchmarks=settled(TRAIN_BENCHMARKS + EVAL_BENCHMARKS),
     output:
         f"{R}/PROVENANCE.json",
     params:

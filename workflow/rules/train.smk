@@ -4,7 +4,7 @@
 
 rule train:
     input:
-        lambda wc: pipeline.training_inputs(RUNS[wc.run_id], config),
+        lambda wc: settled(pipeline.training_inputs(RUNS[wc.run_id], config)),
     output:
         metrics=f"{R}/runs/{{run_id}}/seed{{seed}}/metrics.jsonl",
         summary=f"{R}/runs/{{run_id}}/seed{{seed}}/summary.json",

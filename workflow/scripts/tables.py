@@ -240,9 +240,10 @@ def table5_ars_breakdown(res: Results) -> Table:
                [Column("part", "Part"), Column("seconds", "s / 100 episodes", ".2f"),
                 Column("share", "% of total", ".1f"), Column("paper_seconds", "paper s", ".2f"),
                 Column("paper_share", "paper %", ".1f")],
-               ["ARS-specific: acting with r_eta, the meta-gradient and critic updates (summary wall.ars); "
-                "DQN network: the Q-network's gradient steps (wall.network); other: everything else "
-                "(environment, replay sampling, building batches, evaluation)."])
+               ["ARS-specific: r_eta's forward passes while acting, the meta-gradient and critic updates "
+                "(summary wall.ars); DQN network: the Q-network's forward passes while acting and its gradient "
+                "steps (wall.network); other: everything else (environment steps, replay sampling, building "
+                "batches, curriculum evaluations)."])
     names = {"ars": "ARS-specific", "network": "DQN network", "other": "other", "total": "total"}
     for part, label in names.items():
         share = lambda run_id, seed, part=part: (  # noqa: E731
