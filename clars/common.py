@@ -308,7 +308,8 @@ class RunDir:
         except Exception as err:  # any unreadable or foreign file is the same user-facing problem
             raise TrainingError(f"{self.checkpoint}: not a readable clars checkpoint ({type(err).__name__})") from None
         if len(self.lines) != state["episode"]:
-            raise TrainingError(f"{self.checkpoint}: holds {len(self.lines)} metrics lines for episode {state['episode']}")
+            raise TrainingError(f"{self.checkpoint}: holds {len(self.lines)} metrics lines "
+                                f"for episode {state['episode']}")
         return state
 
     def save_checkpoint(self, state: dict, rng: np.random.Generator):
