@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import json
 import sys
 
 from clars.errors import ClarsError
@@ -79,8 +78,15 @@ def cmd_bench(args):
     cli_bench(args)
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """Usage errors (an unknown method, a missing option) as one line, like every other error."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    top = argparse.ArgumentParser(prog="clars", description=__doc__.splitlines()[0])
+    top = OneLineParser(prog="clars", description=__doc__.splitlines()[0])
     sub = top.add_subparsers(dest="command", required=True)
 
     p = sub.add_parser("maps", help="regenerate maps/ (layouts and fixed task sets) and paper_figures/layouts.png")
@@ -150,4 +156,3 @@ def main(argv=None):
 if __name__ == "__main__":
     main()
 
-__all__ = ["main", "parser", "json"]

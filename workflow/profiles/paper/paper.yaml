@@ -5,3 +5,4 @@ checkpoint_every: 1000   # ours: a resumed job loses at most ~2 minutes
 seeds: [0, 1, 2, 3, 4, 5, 6, 7, 8, 9]  # ours: ten seeds, for intervals narrow enough to decide most claims
 results_dir: build/paper/results
 figures_dir: build/paper/figures
+device: auto             # ours: train on a GPU where torch sees one (clars train --device), else on the CPU

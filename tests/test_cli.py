@@ -1,0 +1,65 @@
+"""The ``clars`` command's user-facing errors: one line naming the file or key, exit status 2."""
+
+import pytest
+
+from clars.cli import main
+
+TINY = ["--set", "episodes=6", "--set", "n_envs=2", "--set", "final_eval_tasks=4"]
+
+
+def exit_2(argv, capsys, *needles):
+    with pytest.raises(SystemExit) as exit_info:
+        main(argv)
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2, err
+    assert err.count("\n") == 1 and "Traceback" not in err, err
+    for needle in needles:
+        assert needle in err, err
+
+
+def test_unknown_set_key_lists_the_valid_keys(tmp_path, capsys):
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--set", "epsiodes=5"], capsys,
+           "unknown key 'epsiodes'", "episodes", "learning_rate")
+    assert not (tmp_path / "r").exists()
+
+
+def test_bad_set_value_names_the_key_and_the_rule(tmp_path, capsys):
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--set", "gamma=1.5"], capsys,
+           "gamma", "maximum")
+
+
+def test_unknown_method_is_rejected(tmp_path, capsys):
+    exit_2(["train", "ppo", "--seed", "0", "--out", str(tmp_path / "r")], capsys, "invalid choice", "clars_dqn")
+
+
+def test_switches_belong_to_clars_dqn_only(tmp_path, capsys):
+    exit_2(["train", "dqn", "--no-per", "--seed", "0", "--out", str(tmp_path / "r"), *TINY], capsys, "--no-per")
+
+
+def test_missing_and_malformed_config_files(tmp_path, capsys):
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--config", str(tmp_path / "no.yaml")],
+           capsys, "no.yaml", "no such config file")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("episodes: [1,\n")
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--config", str(bad)], capsys,
+           "bad.yaml", "not valid YAML")
+
+
+def test_check_map_on_a_malformed_map(tmp_path, capsys):
+    bad = tmp_path / "bad.map"
+    bad.write_text("type octile\nheight 2\nwidth 3\nmap\n...\n.x.\n")
+    exit_2(["check-map", str(bad)], capsys, "bad.map:6", "x")
+
+
+def test_a_map_of_the_wrong_size_for_training(tmp_path, capsys):
+    small = tmp_path / "small.map"
+    small.write_text("type octile\nheight 2\nwidth 3\nmap\n...\n...\n")
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--set", f"train_map={small}"], capsys,
+           "small.map", "2x3")
+
+
+def test_train_then_evaluate_from_the_command_line(tmp_path, capsys):
+    main(["train", "clars_dqn", "--no-cl", "--seed", "0", "--out", str(tmp_path / "r"), *TINY])
+    assert "greedy on fishbone" in capsys.readouterr().out
+    main(["evaluate", "--checkpoint", str(tmp_path / "r"), "--map", "leaf", "--out", str(tmp_path / "leaf.json")])
+    assert (tmp_path / "leaf.json").exists() and "leaf: SR" in capsys.readouterr().out
