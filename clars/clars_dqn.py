@@ -132,20 +132,21 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     episode = grad_steps = 0
     losses = {"loss_q": None, "loss_eta": None, "loss_critic": None}
     if run.resume:
-        state = run.load_checkpoint()
-        for name, net in nets.items():
-            net.load_state_dict(state[name])
-        optimizer.load_state_dict(state["optimizer"])
-        if switches.ars:
-            eta_optimizer.load_state_dict(state["eta_optimizer"])
-            critic_optimizer.load_state_dict(state["critic_optimizer"])
-        buffer.load_state_dict(to_numpy(state["buffer"]))
-        curriculum.load_state_dict(state["curriculum"])
-        collector = Collector(curriculum.stage, cfg, rng, acting_nets, device)
-        collector.load_state_dict(to_numpy(state["collector"]))
-        timers.load_state_dict(state["timers"])
-        rng.bit_generator.state = state["rng"]
-        episode, grad_steps, losses = state["episode"], state["grad_steps"], state["losses"]
+        with run.restoring():
+            state = run.load_checkpoint()
+            for name, net in nets.items():
+                net.load_state_dict(state[name])
+            optimizer.load_state_dict(state["optimizer"])
+            if switches.ars:
+                eta_optimizer.load_state_dict(state["eta_optimizer"])
+                critic_optimizer.load_state_dict(state["critic_optimizer"])
+            buffer.load_state_dict(to_numpy(state["buffer"]))
+            curriculum.load_state_dict(state["curriculum"])
+            collector = Collector(curriculum.stage, cfg, rng, acting_nets, device)
+            collector.load_state_dict(to_numpy(state["collector"]))
+            timers.load_state_dict(state["timers"])
+            rng.bit_generator.state = state["rng"]
+            episode, grad_steps, losses = state["episode"], state["grad_steps"], state["losses"]
     run.start_progress(cfg["episodes"], episode, switches.name)
 
     while episode < cfg["episodes"]:

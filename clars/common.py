@@ -197,18 +197,18 @@ class Collector:
             **{name: np.zeros((n, horizon), np.float32) for name in self.extra_nets},
         }
 
-    def step(self, q_net, epsilon: float, timers: Timers | None = None) -> list[Episode]:
+    def step(self, q_net, epsilon: float, timers: Timers) -> list[Episode]:
         env, n = self.env, self.env.n
         copies = torch.arange(n, device=self.device)
         labels = build_labels(self.obstacles, torch.zeros(n, dtype=torch.long, device=self.device),
                               torch.from_numpy(env.agent).to(self.device), torch.from_numpy(env.goal).to(self.device))
-        with (timers("network") if timers else contextlib.nullcontext()), torch.inference_mode():
+        with timers("network"), torch.inference_mode():
             greedy = q_net(labels).argmax(1).cpu().numpy()
         explore = self.rng.random(n) < epsilon
         actions = np.where(explore, self.rng.integers(4, size=n), greedy)
         extras = {}
         if self.extra_nets:
-            with (timers("ars") if timers else contextlib.nullcontext()), torch.inference_mode():
+            with timers("ars"), torch.inference_mode():
                 chosen = torch.from_numpy(actions).to(self.device)
                 extras = {k: net(labels)[copies, chosen].cpu().numpy() for k, net in self.extra_nets.items()}
         step = env.step(actions)
@@ -311,6 +311,18 @@ class RunDir:
             raise TrainingError(f"{self.checkpoint}: holds {len(self.lines)} metrics lines "
                                 f"for episode {state['episode']}")
         return state
+
+    @contextlib.contextmanager
+    def restoring(self):
+        """Around putting a checkpoint's state back: a checkpoint of another method or config
+        (a missing key, a wrong shape) is one clear error, not a traceback."""
+        try:
+            yield
+        except (KeyError, ValueError, RuntimeError, TypeError) as err:
+            if isinstance(err, ClarsError):
+                raise
+            raise TrainingError(f"{self.checkpoint}: does not fit this run's method and config "
+                                f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
 
     def save_checkpoint(self, state: dict, rng: np.random.Generator):
         self._log_file().flush()

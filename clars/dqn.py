@@ -102,16 +102,17 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
     episode = grad_steps = 0
     loss_q = None
     if run.resume:
-        state = run.load_checkpoint()
-        q_net.load_state_dict(state["q"])
-        target_net.load_state_dict(state["target"])
-        optimizer.load_state_dict(state["optimizer"])
-        buffer.load_state_dict(to_numpy(state["buffer"]))
-        collector.load_state_dict(to_numpy(state["collector"]))
-        shaping.load_state_dict(to_numpy(state["shaping"]))
-        timers.load_state_dict(state["timers"])
-        rng.bit_generator.state = state["rng"]
-        episode, grad_steps, loss_q = state["episode"], state["grad_steps"], state["loss_q"]
+        with run.restoring():
+            state = run.load_checkpoint()
+            q_net.load_state_dict(state["q"])
+            target_net.load_state_dict(state["target"])
+            optimizer.load_state_dict(state["optimizer"])
+            buffer.load_state_dict(to_numpy(state["buffer"]))
+            collector.load_state_dict(to_numpy(state["collector"]))
+            shaping.load_state_dict(to_numpy(state["shaping"]))
+            timers.load_state_dict(state["timers"])
+            rng.bit_generator.state = state["rng"]
+            episode, grad_steps, loss_q = state["episode"], state["grad_steps"], state["loss_q"]
     run.start_progress(cfg["episodes"], episode, shaping.name)
 
     while episode < cfg["episodes"]:

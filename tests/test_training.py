@@ -229,3 +229,17 @@ def test_a_corrupt_checkpoint_is_one_clear_error(tmp_path):
     (tmp_path / "run" / "checkpoint.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(TrainingError, match="checkpoint.pt: not a readable clars checkpoint"):
         dqn.train(load_config(overrides=TINY), 0, tmp_path / "run", resume=True)
+
+
+def test_a_checkpoint_of_another_method_is_one_clear_error(tmp_path, monkeypatch):
+    def die_after_saving(self, state, rng):
+        original(self, state, rng)
+        raise Interrupt
+
+    original = RunDir.save_checkpoint
+    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", die_after_saving)
+    with pytest.raises(Interrupt):
+        dqn.train(load_config(overrides=TINY), 0, tmp_path / "run")
+    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", original)
+    with pytest.raises(TrainingError, match="checkpoint.pt: does not fit this run"):
+        clars_dqn.train(load_config(overrides=TINY), 0, tmp_path / "run", resume=True)
