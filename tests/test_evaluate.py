@@ -20,19 +20,6 @@ RESULT_KEYS = {"success_rate", "average_path_length", "spl", "n_tasks", "map", "
 TASK_KEYS = {"start", "goal", "optimal_length", "success", "length", "collided"}
 
 
-@pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    """A tiny finished DQN run (a few seconds): real summary.json and model.safetensors."""
-    from clars.config import load_config
-    from clars.dqn import train
-
-    cfg = load_config(overrides=["episodes=12", "n_envs=4", "learning_starts=16", "batch_size=8", "gradient_steps=1",
-                                 "final_eval_tasks=10", "checkpoint_every=6"])
-    out = tmp_path_factory.mktemp("runs") / "dqn"
-    train(cfg, 0, out)
-    return out
-
-
 def copy_run(run, dest):
     shutil.copytree(run, dest)
     return dest

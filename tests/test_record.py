@@ -23,19 +23,6 @@ WORLD = ("world/map", "world/start", "world/goal", "world/agent", "world/path", 
 
 
 @pytest.fixture(scope="module")
-def run(tmp_path_factory):
-    """A tiny finished DQN run (a few seconds): real summary.json and model.safetensors."""
-    from clars.config import load_config
-    from clars.dqn import train
-
-    cfg = load_config(overrides=["episodes=12", "n_envs=4", "learning_starts=16", "batch_size=8", "gradient_steps=1",
-                                 "final_eval_tasks=10", "checkpoint_every=6"])
-    out = tmp_path_factory.mktemp("runs") / "dqn"
-    train(cfg, 0, out)
-    return out
-
-
-@pytest.fixture(scope="module")
 def ars_run(run, tmp_path_factory):
     """The same run with an intrinsic-reward network added, as an ARS run's model file holds it."""
     folder = tmp_path_factory.mktemp("runs") / "ars"
