@@ -119,7 +119,9 @@ rule verify:
     params:
         results=R,
         tmp=VERIFY_DIR,
+        readme="--readme README.md" if R == "results" else "",  # the README shows the pinned tables
     log:
         f"{VERIFY_DIR}.log",
     shell:
-        "python workflow/scripts/verify.py --results {params.results} --tmp {params.tmp} 2>&1 | tee {log}"
+        "python workflow/scripts/verify.py --results {params.results} --tmp {params.tmp} {params.readme}"
+        " 2>&1 | tee {log}"

@@ -54,6 +54,31 @@ def check_run_configs(res: Results) -> list[str]:
     return problems
 
 
+README_BEGIN, README_END = "<!-- tables:begin (written by verify.py --fix-readme) -->", "<!-- tables:end -->"
+README_TABLES = ("table2_training", "table3_unseen")
+
+
+def readme_block(tables_dir: Path) -> str:
+    """What the README shows between its markers: the pinned Tables 2 and 3, as generated."""
+    return "\n\n".join((tables_dir / f"{name}.md").read_text().strip() for name in README_TABLES)
+
+
+def readme_problems(readme: Path, tables_dir: Path, fix: bool) -> list[str]:
+    """The README's copy of Tables 2 and 3 must be the generated one (``fix`` rewrites it)."""
+    text = readme.read_text()
+    if README_BEGIN not in text or README_END not in text:
+        return [f"{readme}: no {README_BEGIN} ... {README_END} block for the pinned tables"]
+    head, rest = text.split(README_BEGIN, 1)
+    shown, tail = rest.split(README_END, 1)
+    block = readme_block(tables_dir)
+    if shown.strip() == block:
+        return []
+    if fix:
+        readme.write_text(f"{head}{README_BEGIN}\n{block}\n{README_END}{tail}")
+        return []
+    return [f"{readme}: its Tables 2 and 3 differ from {tables_dir}; run verify.py with --fix-readme"]
+
+
 def verify(results_dir, tmp_dir) -> list[str]:
     """All differences found (empty: the folder is consistent)."""
     results, tmp = Path(results_dir), Path(tmp_dir)
@@ -76,8 +101,12 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", required=True, help="results folder to check")
     parser.add_argument("--tmp", required=True, help="scratch folder for the re-derived files (emptied first)")
+    parser.add_argument("--readme", default=None, help="also check this README's copy of Tables 2 and 3")
+    parser.add_argument("--fix-readme", action="store_true", help="rewrite that copy from the pinned tables")
     args = parser.parse_args(argv)
     problems = verify(args.results, args.tmp)
+    if args.readme:
+        problems += readme_problems(Path(args.readme), Path(args.results) / "tables", args.fix_readme)
     for problem in problems:
         print(problem)
     if problems:
