@@ -10,6 +10,7 @@ figures and a verdict on each of its claims.
 The data flow and the layout of results/ are in README.md; the rules are in workflow/rules/.
 """
 
+import os
 import sys
 from pathlib import Path
 
@@ -17,6 +18,9 @@ from snakemake.utils import min_version, validate
 
 min_version("9.0")
 
+# The rules call `clars` and `python`: take them from the environment Snakemake itself runs in, so
+# `.venv/bin/snakemake` works without activating the virtual environment first.
+os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
 sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "scripts"))
 import pipeline  # noqa: E402  (workflow/scripts/pipeline.py: run ids, roles, clars train arguments)
 
