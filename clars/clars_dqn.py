@@ -133,7 +133,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     losses = {"loss_q": None, "loss_eta": None, "loss_critic": None}
     if run.resume:
         with run.restoring():
-            state = run.load_checkpoint()
+            state = run.load_checkpoint(cfg)
             for name, net in nets.items():
                 net.load_state_dict(state[name])
             optimizer.load_state_dict(state["optimizer"])
@@ -223,7 +223,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                          timers=timers.state_dict(), episode=episode, grad_steps=grad_steps, losses=losses)
             if switches.ars:
                 state.update(eta_optimizer=eta_optimizer.state_dict(), critic_optimizer=critic_optimizer.state_dict())
-            run.save_checkpoint(state, rng)
+            run.save_checkpoint(state, rng, cfg)
 
     [train_map] = load_stages([cfg["train_map"]], size)  # judged on fishbone, like the baselines
     summary = final_summary(switches.name, cfg, seed, q_net, train_map, timers, nets=nets,

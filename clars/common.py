@@ -300,13 +300,21 @@ class RunDir:
         self.progress = None
         self._file = None
 
-    def load_checkpoint(self) -> dict:
+    def load_checkpoint(self, cfg: dict) -> dict:
+        """The state saved by `save_checkpoint` for the same ``cfg`` (a checkpoint made under another
+        config would silently mix two experiments, so it is refused)."""
         try:
             state = torch.load(self.checkpoint, weights_only=True, map_location="cpu")
             state["rng"] = json.loads(state["rng"])
+            saved_cfg = json.loads(state.pop("config"))
             self.lines = state.pop("metrics").splitlines(keepends=True)
         except Exception as err:  # any unreadable or foreign file is the same user-facing problem
             raise TrainingError(f"{self.checkpoint}: not a readable clars checkpoint ({type(err).__name__})") from None
+        changed = sorted(k for k in cfg.keys() | saved_cfg.keys() if cfg.get(k) != saved_cfg.get(k))
+        if changed:
+            key = changed[0]
+            raise TrainingError(f"{self.checkpoint}: was made with {key} = {saved_cfg.get(key)!r}, this run has "
+                                f"{cfg.get(key)!r}; delete it to start afresh")
         if len(self.lines) != state["episode"]:
             raise TrainingError(f"{self.checkpoint}: holds {len(self.lines)} metrics lines "
                                 f"for episode {state['episode']}")
@@ -324,9 +332,10 @@ class RunDir:
             raise TrainingError(f"{self.checkpoint}: does not fit this run's method and config "
                                 f"({type(err).__name__}: {str(err).splitlines()[0][:120]})") from None
 
-    def save_checkpoint(self, state: dict, rng: np.random.Generator):
+    def save_checkpoint(self, state: dict, rng: np.random.Generator, cfg: dict):
         self._log_file().flush()
-        state = dict(to_tensors(state), rng=json.dumps(rng.bit_generator.state), metrics="".join(self.lines))
+        state = dict(to_tensors(state), rng=json.dumps(rng.bit_generator.state), metrics="".join(self.lines),
+                     config=json.dumps(cfg, sort_keys=True))
         with atomic_path(self.checkpoint) as tmp:
             torch.save(state, tmp)
 

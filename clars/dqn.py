@@ -103,7 +103,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
     loss_q = None
     if run.resume:
         with run.restoring():
-            state = run.load_checkpoint()
+            state = run.load_checkpoint(cfg)
             q_net.load_state_dict(state["q"])
             target_net.load_state_dict(state["target"])
             optimizer.load_state_dict(state["optimizer"])
@@ -148,7 +148,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
                 "buffer": buffer.state_dict(), "collector": collector.state_dict(),
                 "shaping": shaping.state_dict(), "timers": timers.state_dict(),
                 "episode": episode, "grad_steps": grad_steps, "loss_q": loss_q,
-            }, rng)
+            }, rng, cfg)
 
     summary = final_summary(shaping.name, cfg, seed, q_net, stage, timers,
                             nets={"q": q_net, "target": target_net}, episodes=episode, grad_steps=grad_steps)

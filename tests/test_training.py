@@ -167,8 +167,8 @@ def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path
     saved = []
     original = RunDir.save_checkpoint
 
-    def save_then_die(self, state, rng):
-        original(self, state, rng)
+    def save_then_die(self, state, rng, cfg):
+        original(self, state, rng, cfg)
         saved.append(state["episode"])
         if len(saved) == 2:
             raise Interrupt  # killed right after the second checkpoint, with metrics written past it
@@ -232,8 +232,8 @@ def test_a_corrupt_checkpoint_is_one_clear_error(tmp_path):
 
 
 def test_a_checkpoint_of_another_method_is_one_clear_error(tmp_path, monkeypatch):
-    def die_after_saving(self, state, rng):
-        original(self, state, rng)
+    def die_after_saving(self, state, rng, cfg):
+        original(self, state, rng, cfg)
         raise Interrupt
 
     original = RunDir.save_checkpoint
@@ -243,3 +243,17 @@ def test_a_checkpoint_of_another_method_is_one_clear_error(tmp_path, monkeypatch
     monkeypatch.setattr("clars.common.RunDir.save_checkpoint", original)
     with pytest.raises(TrainingError, match="checkpoint.pt: does not fit this run"):
         clars_dqn.train(load_config(overrides=TINY), 0, tmp_path / "run", resume=True)
+
+
+def test_a_checkpoint_made_under_another_config_is_refused(tmp_path, monkeypatch):
+    def die_after_saving(self, state, rng, cfg):
+        original(self, state, rng, cfg)
+        raise Interrupt
+
+    original = RunDir.save_checkpoint
+    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", die_after_saving)
+    with pytest.raises(Interrupt):
+        dqn.train(load_config(overrides=TINY), 0, tmp_path / "run")
+    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", original)
+    with pytest.raises(TrainingError, match="was made with episodes = 24, this run has 30"):
+        dqn.train(load_config(overrides=[*TINY, "episodes=30"]), 0, tmp_path / "run", resume=True)

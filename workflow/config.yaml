@@ -12,7 +12,7 @@ step_penalty: 0.01         # ours: λ3; a 100-step walk costs as much as one col
 max_steps: 80              # ours: 5 × grid_size; longer than any optimal path in the eight layouts
 
 # ---- shared by every method (section 4: "the same network architecture and hyperparameters") ----
-episodes: 3000             # ours: training episodes per run, sized for the 120-minute default pipeline on 2 cores
+episodes: 2000             # ours: training episodes per run; 3000 measured ~130 min for the default pipeline on 2 cores, over its 120-minute budget
 n_envs: 16                 # ours: copies of the map stepped together; acting is one forward pass for all of them
 gamma: 0.95                # ours: at 0.99 the action gaps (≈1−γ²) drown in approximation error: a 5×5 blank map reached SR 0.37 vs 0.95 at γ=0.95
 learning_rate: 0.0005      # ours: Adam step size of the Q-network, fast enough for the short default budget
