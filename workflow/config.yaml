@@ -12,7 +12,7 @@ step_penalty: 0.01         # ours: λ3; a 100-step walk costs as much as one col
 max_steps: 80              # ours: 5 × grid_size; longer than any optimal path in the eight layouts
 
 # ---- shared by every method (section 4: "the same network architecture and hyperparameters") ----
-episodes: 2000             # ours: training episodes per run; 3000 measured ~130 min for the default pipeline on 2 cores, over its 120-minute budget
+episodes: 2000             # ours: training episodes per run; with gradient_steps the budget of the 120-minute default pipeline on 2 cores
 n_envs: 16                 # ours: copies of the map stepped together; acting is one forward pass for all of them
 gamma: 0.95                # ours: at 0.99 the action gaps (≈1−γ²) drown in approximation error: a 5×5 blank map reached SR 0.37 vs 0.95 at γ=0.95
 learning_rate: 0.0005      # ours: Adam step size of the Q-network, fast enough for the short default budget
@@ -20,7 +20,7 @@ batch_size: 64             # ref: CleanRL dqn.py uses 128; ours 64, the batch th
 buffer_size: 50000         # ours: about the last 1000 episodes at typical lengths
 learning_starts: 500       # ours: transitions collected before the first gradient step
 update_every_episodes: 1   # ours: N_π of Algorithm 1 (Q-network updated every N_π episodes)
-gradient_steps: 6          # ours: N_Q of Algorithm 1 (gradient steps per Q update); sized with `episodes` for the 120-minute budget
+gradient_steps: 4          # ours: N_Q of Algorithm 1 (gradient steps per Q update); 3000 episodes × 6 steps measured ~130 min, over budget
 target_update_steps: 500   # ref: CleanRL dqn.py hard target-network copy every 500 steps
 epsilon_start: 1.0         # ref: CleanRL dqn.py
 epsilon_end: 0.05          # ref: CleanRL dqn.py
@@ -36,7 +36,7 @@ ars_weight: 0.1            # paper section 4.1: w ∈ {0.1, 0.3, 0.5} studied; o
 ars_learning_rate: 0.0001  # ours: α_η, below the Q-network's so the shaping moves slower than the policy
 critic_learning_rate: 0.0005  # ours: same as the Q-network
 ars_every_episodes: 4      # ours: N_r; the paper updates η less often than Q (section 3.4)
-ars_steps: 2               # ours: N_R < N_Q as section 3.4 requires; with N_r, one ARS step per 16 Q steps
+ars_steps: 2               # ours: N_R < N_Q as section 3.4 requires; with N_r, one ARS step per 8 Q steps
 tau_min: 0.05              # ours: floor of the softmax temperature τ = ε (section 3.1), ε's own final value
 recompute_intrinsic: false # ours, a named deviation: true recomputes r_in with the current η at update time
 
