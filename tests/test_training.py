@@ -231,29 +231,27 @@ def test_a_corrupt_checkpoint_is_one_clear_error(tmp_path):
         dqn.train(load_config(overrides=TINY), 0, tmp_path / "run", resume=True)
 
 
-def test_a_checkpoint_of_another_method_is_one_clear_error(tmp_path, monkeypatch):
-    def die_after_saving(self, state, rng, cfg):
+def killed_after_first_checkpoint(train, cfg, out, monkeypatch):
+    """Run ``train`` until it has written its first checkpoint, then stop it as a kill would."""
+    original = RunDir.save_checkpoint
+
+    def save_then_die(self, state, rng, cfg):
         original(self, state, rng, cfg)
         raise Interrupt
 
-    original = RunDir.save_checkpoint
-    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", die_after_saving)
-    with pytest.raises(Interrupt):
-        dqn.train(load_config(overrides=TINY), 0, tmp_path / "run")
-    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", original)
+    with monkeypatch.context() as patch:
+        patch.setattr("clars.common.RunDir.save_checkpoint", save_then_die)
+        with pytest.raises(Interrupt):
+            train(cfg, 0, out)
+
+
+def test_a_checkpoint_of_another_method_is_one_clear_error(tmp_path, monkeypatch):
+    killed_after_first_checkpoint(dqn.train, load_config(overrides=TINY), tmp_path / "run", monkeypatch)
     with pytest.raises(TrainingError, match="checkpoint.pt: does not fit this run"):
         clars_dqn.train(load_config(overrides=TINY), 0, tmp_path / "run", resume=True)
 
 
 def test_a_checkpoint_made_under_another_config_is_refused(tmp_path, monkeypatch):
-    def die_after_saving(self, state, rng, cfg):
-        original(self, state, rng, cfg)
-        raise Interrupt
-
-    original = RunDir.save_checkpoint
-    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", die_after_saving)
-    with pytest.raises(Interrupt):
-        dqn.train(load_config(overrides=TINY), 0, tmp_path / "run")
-    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", original)
+    killed_after_first_checkpoint(dqn.train, load_config(overrides=TINY), tmp_path / "run", monkeypatch)
     with pytest.raises(TrainingError, match="was made with episodes = 24, this run has 30"):
         dqn.train(load_config(overrides=[*TINY, "episodes=30"]), 0, tmp_path / "run", resume=True)
