@@ -52,7 +52,7 @@ class CountBonus:
         self.beta = float(cfg["count_beta"])
         self.width = stage.blocked.shape[1]
         cells = stage.blocked.size
-        self.counts = np.zeros((cells, cells), np.int32)  # [agent cell, goal cell]; 20×20 maps: 640 kB
+        self.counts = np.zeros((cells, cells), np.int32)  # [agent cell, goal cell]; 16×16 maps: 256 kB
 
     def reward(self, episode) -> np.ndarray:
         w = self.width

@@ -37,7 +37,7 @@ non-traditional designs that line of work compares (Flying-V, diagonal and discr
   cut through all racks, from the bottom-left corner to the top-right corner.
 - ``flying_v``: vertical picking aisles up to the back wall, a front aisle, and a V-shaped cross
   aisle rising from the P&D point to both side walls, which it meets a third of the way down
-  from the back. (Gue & Meller's optimal V is slightly bent; at 20x20 a straight V is what fits.)
+  from the back. (Gue & Meller's optimal V is slightly bent; at 16x16 a straight V is what fits.)
 - ``leaf``: like fishbone, two cross aisles in a V from the P&D point, but "steeper than in a
   Fishbone design" (they reach the back a fifth of the width in from the sides); vertical
   picking aisles between them; outside them the source says only that the picking aisles are
@@ -47,7 +47,7 @@ non-traditional designs that line of work compares (Flying-V, diagonal and discr
 Every layout's free space must be one 4-connected region: a rasterization could cut off a pocket
 (an aisle end no other aisle reaches), and :func:`_keep_largest_region` fills such pockets with
 rack, deterministically (at the sizes we tried, 8 to 64, none needs it). Obstacle density grows
-blank < rectangular < fishbone for n >= 11. ``maps/`` holds the 20x20 maps (``DEFAULT_SIZE``)
+blank < rectangular < fishbone for n >= 11. ``maps/`` holds the 16x16 maps (``DEFAULT_SIZE``)
 written by :func:`write_all`; ``paper_figures/layouts.png`` shows them (:func:`plot_layouts`).
 """
 

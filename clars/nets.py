@@ -18,7 +18,7 @@ class GridCNN(nn.Module):
     """conv3×3(3→16) → conv3×3 stride 2 (16→32) → FC 256 → ``n_out``.
 
     The stride halves the map before the fully connected layer, which holds most of the weights:
-    a 20×20 map gives 3200 features instead of 12800 (four times fewer weights and FLOPs there),
+    a 16×16 map gives 2048 features instead of 8192 (four times fewer weights and FLOPs there),
     while the first convolution still sees every cell at full resolution.
     ``bound=True`` squashes the outputs into (-1, 1) with tanh (the bounded intrinsic reward).
     """
