@@ -15,7 +15,7 @@ repeats with the min–max spread. The sections of ``bench.json`` / ``bench.md``
 * ``memory``: parameters and their bytes per network and per method (paper Table 6).
 * ``sb3``: Stable-Baselines3 DQN with the same network, batch, buffer, schedule and episodes
   (optional ``bench`` extra; skipped with a note when not installed).
-* ``scale``: DQN and CLARS-DQN at grid sizes 12, 20 and 32 and with 1 and 2 torch threads.
+* ``scale``: DQN and CLARS-DQN at grid sizes 12, the default (16) and 32, with 1 and 2 torch threads.
 * ``targets``: the project's speed targets, measured value, met or missed.
 
 What is timed: the training phase, from the first Q update to the end of the run, whose cost per
@@ -60,9 +60,9 @@ METHODS = {
     "clars_dqn": ("CLARS-DQN", "clars.clars_dqn", {}, True),
 }
 SCALE_METHODS = ("dqn", "clars_dqn")
-SCALE_SIZES = (12, 20, 32)
+BASE_SIZE = layouts.DEFAULT_SIZE  # the maps in maps/, the config's grid_size
+SCALE_SIZES = (12, BASE_SIZE, 32)
 SCALE_THREADS = (1, 2)
-BASE_SIZE = 20
 
 # Paper section 4.2 (Tables 4-6), for reference in the report.
 PAPER_SECONDS = {"dqn": 8.83, "ars_dqn": 11.04}
@@ -426,7 +426,7 @@ def sb3_section(sb3_runs: list[dict] | None, dqn_runs: list[dict], note: str) ->
 
 
 def scale_section(scale_runs: dict, probe: dict, skipped: list[int]) -> dict:
-    """``scale_runs[(size, threads)][method]`` → runs; each figure also as a multiple of size 20, 1 thread.
+    """``scale_runs[(size, threads)][method]`` → runs; each figure also as a multiple of the default size, 1 thread.
 
     ``probe``: seconds of one Q update per thread count, measured before the thread runs; the thread
     counts in ``skipped`` were too slow (busy cores) to be worth training with."""
@@ -616,7 +616,7 @@ def run_bench(episodes: int, repeats: int, quick: bool = False, workdir: Path | 
     cfg, overrides = bench_config(episodes, quick)
     threads = torch.get_num_threads()
     seeds = list(range(repeats))
-    scale_seeds = seeds[:max(1, repeats - 1)]  # one repeat fewer: the 32×32 runs cost 2.5× a 20×20 run
+    scale_seeds = seeds[:max(1, repeats - 1)]  # one repeat fewer: the 32×32 runs cost ~3.5× a default-size run
     try:
         import stable_baselines3  # noqa: F401
 

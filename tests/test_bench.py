@@ -73,7 +73,7 @@ def test_sb3_scale_targets(quick):
     scale = result["scale"]
     done = {(row["grid_size"], row["threads"]) for row in scale["rows"]}
     assert {(size, 1) for size in bench.SCALE_SIZES} <= done
-    assert all((20, n) in done or n in scale["skipped_threads"] for n in bench.SCALE_THREADS)
+    assert all((bench.BASE_SIZE, n) in done or n in scale["skipped_threads"] for n in bench.SCALE_THREADS)
     for row in scale["rows"]:
         assert row["dqn"]["seconds_per_100_episodes"] > 0 and row["clars_dqn"]["seconds_per_100_episodes"] > 0
     assert len(result["targets"]) == 4
