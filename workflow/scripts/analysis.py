@@ -121,6 +121,7 @@ class Results:
         path = self.run_dir(run_id, seed) / "metrics.jsonl"
         if path not in self._cache:
             columns = {k: [] for k in self.METRIC_KEYS}
+            maps = []
             try:
                 with open(path, encoding="utf-8") as f:
                     for number, line in enumerate(f, 1):
@@ -131,9 +132,11 @@ class Results:
                         for key, column in columns.items():
                             value = record.get(key)
                             column.append(np.nan if value is None else value)
+                        maps.append(record.get("map"))
             except FileNotFoundError:
                 raise ResultsError(f"{path}: missing (run the pipeline, or check the results folder)") from None
             self._cache[path] = {k: np.asarray(v, np.float64) for k, v in columns.items()}
+            self._cache[path]["map"] = np.asarray(maps, dtype=object)
         return self._cache[path]
 
     # ---- per-seed values ----
@@ -151,9 +154,19 @@ class Results:
         return lambda run_id, seed: float(np.mean([self.eval(run_id, seed, layout)[key] for layout in layouts]))
 
     def final_return(self, key: str = "return_ex"):
-        """Per-seed value: mean ``key`` over the last ``smoothing_window`` training episodes."""
+        """Per-seed value: mean ``key`` over the last ``smoothing_window`` training episodes on the
+        training map (fishbone). A curriculum run that never reached it has no such episodes: nan,
+        which makes any claim resting on it inconclusive, because returns on an easier map are not
+        comparable with returns on fishbone."""
         window = int(self.config["smoothing_window"])
-        return lambda run_id, seed: float(np.nanmean(self.metrics(run_id, seed)[key][-window:]))
+        train_map = self.config["train_map"]
+
+        def value(run_id, seed):
+            columns = self.metrics(run_id, seed)
+            on_map = columns[key][columns["map"] == train_map]
+            return float(np.mean(on_map[-window:])) if len(on_map) else float("nan")
+
+        return value
 
     def early_return(self, fraction: float, key: str = "return_ex"):
         """Per-seed value: mean ``key`` over the first ``fraction`` of the training episodes."""
@@ -163,8 +176,16 @@ class Results:
         return value
 
     def mean_return(self, key: str = "return_ex"):
-        """Per-seed value: mean ``key`` over all training episodes (the area under the curve)."""
-        return lambda run_id, seed: float(np.nanmean(self.metrics(run_id, seed)[key]))
+        """Per-seed value: mean ``key`` over all training episodes on the training map (the area under
+        its curve); nan for a curriculum run that never reached it, as in `final_return`."""
+        train_map = self.config["train_map"]
+
+        def value(run_id, seed):
+            columns = self.metrics(run_id, seed)
+            on_map = columns[key][columns["map"] == train_map]
+            return float(np.mean(on_map)) if len(on_map) else float("nan")
+
+        return value
 
     def final_abs_w_r_in(self):
         """Per-seed value: mean |w·r_in| (episode means) over the last ``smoothing_window`` episodes."""

@@ -16,7 +16,16 @@ from dataclasses import dataclass
 
 import numpy as np
 from analysis import Estimate, Results, bootstrap
-from pipeline import BASELINES, LABELS, ablation_runs, ars_dqn_main, main_runs, sensitivity_runs, unseen_layouts
+from pipeline import (
+    ABLATION_LABELS,
+    BASELINES,
+    LABELS,
+    ablation_runs,
+    ars_dqn_main,
+    main_runs,
+    sensitivity_runs,
+    unseen_layouts,
+)
 from pipeline import weight_tag as tag
 
 from clars.io import atomic_write
@@ -226,8 +235,8 @@ class Claims:
                          verdict_within(est, -self.delta, self.delta, self.n_seeds)))
         out += [
             self.direction("F4c-CL-efficiency", "Figure 4c, §4.3", "CL improves training efficiency",
-                           "mean return over all training episodes (area under the curve), CLARS-DQN − w/o CL; "
-                           "CLARS-DQN's early episodes are on easier maps", "return",
+                           f"mean return over all training episodes on {self.train_map} (area under the curve), "
+                           "CLARS-DQN − w/o CL", "return",
                            self.stat([full, no_cl], self.res.mean_return(), lambda a, b: a - b)),
             self.direction("F4c-CL-final", "Figure 4c, §4.3", "CL improves final performance",
                            "final return, CLARS-DQN − w/o CL", "return", self.stat([full, no_cl], final,
@@ -256,6 +265,18 @@ class Claims:
         return [*self.performance(), *self.weight_sensitivity(), *self.ablations(), *self.cost()]
 
 
+def stages_reached(res: Results) -> str:
+    """Which curriculum stage each curriculum run ended on, from the runs' summaries."""
+    parts = []
+    for key, run in ablation_runs(res.config).items():
+        if "--no-cl" in run.flags:
+            continue
+        ends = [res.summary(run.id, seed).get("stage_changes", []) for seed in res.seeds]
+        last = [changes[-1]["map"] if changes else res.config["curriculum_stages"][0] for changes in ends]
+        parts.append(f"{ABLATION_LABELS[key]}: {', '.join(last)}")
+    return "; ".join(parts)
+
+
 def _md(text: str) -> str:
     return text.replace("|", "\\|")
 
@@ -280,7 +301,10 @@ def claims_markdown(claims: list[Claim], res: Results) -> str:
         "- **APL improvement**: the relative reduction of the average path length, 1 − APL(CLARS-DQN) / "
         "APL(best baseline), in %; APL counts a failed task as max_steps, as the paper does.",
         f"- **Final return**: the mean extrinsic episode return (r_ex, the environment's reward alone, comparable "
-        f"across methods whatever they shape) over the last {cfg['smoothing_window']} training episodes.",
+        f"across methods whatever they shape) over the last {cfg['smoothing_window']} training episodes on "
+        f"{cfg['train_map']}; a curriculum run that never reached {cfg['train_map']} has none (nan), and a claim "
+        "resting on it is inconclusive: returns on an easier map are not comparable.",
+        "- **Curriculum stages reached** by CLARS-DQN and its ablations, per seed: " + stages_reached(res) + ".",
         f"- **Unseen**: the mean over {', '.join(unseen_layouts(cfg))}; training environment: {cfg['train_map']}.",
         f"- **ARS-DQN** is CLARS-DQN without the curriculum; the cost claims use w = {tag(cfg['ars_weight'])}.",
         "", "## Claims", "",
