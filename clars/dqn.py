@@ -69,7 +69,7 @@ class NoShaping:
     name = "dqn"
 
     def __init__(self, stage, cfg: dict):
-        pass
+        """Shapings see the training map and the config; plain DQN needs neither."""
 
     def reward(self, episode) -> np.ndarray:
         return np.zeros(len(episode), np.float32)
@@ -81,7 +81,7 @@ class NoShaping:
         return {}
 
     def load_state_dict(self, state: dict):
-        pass
+        """Nothing to restore: plain DQN has no shaping state."""
 
 
 def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: type = None) -> dict:

@@ -67,7 +67,7 @@ class Heuristic:
         return {}  # a fixed rule: nothing to checkpoint
 
     def load_state_dict(self, state: dict):
-        pass
+        """Nothing to restore: the heuristic is a fixed rule."""
 
 
 def train(cfg: dict, seed: int, out: str | Path, resume: bool = False) -> dict:
