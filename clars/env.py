@@ -63,7 +63,7 @@ class TaskSampler:
     of the start's connected region. Vectorized, so a thousand resets cost one numpy call."""
 
     def __init__(self, blocked: np.ndarray):
-        labels = components(blocked)
+        self.regions = labels = components(blocked)  # connected-region label per cell, -1 on obstacles
         cells = np.argwhere(labels >= 0)
         comp = labels[cells[:, 0], cells[:, 1]]
         order = np.argsort(comp, kind="stable")
@@ -84,8 +84,9 @@ class TaskSampler:
         return self.cells[start], self.cells[goal]
 
 
-def validate_task(blocked: np.ndarray, start, goal) -> tuple[np.ndarray, np.ndarray]:
-    """Check a fixed task: both cells on the map, free, distinct and connected."""
+def validate_task(blocked: np.ndarray, start, goal, regions: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Check a fixed task: both cells on the map, free, distinct and in one region of ``regions``
+    (the map's `oracle.components`)."""
     start, goal = np.array(start, dtype=np.int16), np.array(goal, dtype=np.int16)  # copies, never views
     height, width = blocked.shape
     for name, cell in (("start", start), ("goal", goal)):
@@ -95,8 +96,7 @@ def validate_task(blocked: np.ndarray, start, goal) -> tuple[np.ndarray, np.ndar
             raise TaskError(f"{name} {tuple(cell.tolist())} is an obstacle cell")
     if np.array_equal(start, goal):
         raise TaskError(f"start and goal are the same cell {tuple(start.tolist())}")
-    labels = components(blocked)
-    if labels[start[0], start[1]] != labels[goal[0], goal[1]]:
+    if regions[start[0], start[1]] != regions[goal[0], goal[1]]:
         raise TaskError(f"goal {tuple(goal.tolist())} is not reachable from start {tuple(start.tolist())}")
     return start, goal
 
@@ -183,7 +183,7 @@ class GridPathEnv(gym.Env):
         if options and ("start" in options or "goal" in options):
             if "start" not in options or "goal" not in options:
                 raise TaskError("options must give both 'start' and 'goal'")
-            self.agent, self.goal = validate_task(self.blocked, options["start"], options["goal"])
+            self.agent, self.goal = validate_task(self.blocked, options["start"], options["goal"], self.sampler.regions)
         else:
             starts, goals = self.sampler.sample(self.np_random, 1)
             self.agent, self.goal = starts[0], goals[0]
