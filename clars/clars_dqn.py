@@ -208,13 +208,12 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                 success_rate = curriculum.after_episode(episode)
                 if success_rate is not None:
                     extra["curriculum_success_rate"] = success_rate
-                if curriculum.stage is not stage:
-                    collector = Collector(curriculum.stage, cfg, rng, acting_nets, device)
             run.log(episode_record(episode, stage, ep, shaped, epsilon, losses, timers, **extra))
             run.progress.update()
             checkpoint_due |= episode % cfg["checkpoint_every"] == 0
-            if curriculum.stage is not stage:
-                break  # the other copies' unfinished episodes belong to the old map
+            if curriculum.stage is not stage:  # the other copies' unfinished episodes belong to the old map
+                collector = Collector(curriculum.stage, cfg, rng, acting_nets, device)
+                break
 
         if checkpoint_due and episode < cfg["episodes"]:
             state = {name: net.state_dict() for name, net in nets.items()}
