@@ -20,7 +20,7 @@ batch_size: 64             # ref: CleanRL dqn.py uses 128; ours 64, the batch th
 buffer_size: 50000         # ours: about the last 1000 episodes at typical lengths
 learning_starts: 500       # ours: transitions collected before the first gradient step
 update_every_episodes: 1   # ours: N_π of Algorithm 1 (Q-network updated every N_π episodes)
-gradient_steps: 4          # ours: N_Q of Algorithm 1 (gradient steps per Q update); 3000 episodes × 6 steps measured ~130 min, over budget
+gradient_steps: 4          # ours: N_Q of Algorithm 1 (gradient steps per Q update); 3000 episodes × 6 steps projected ~130 min, over budget
 target_update_steps: 500   # ref: CleanRL dqn.py hard target-network copy every 500 steps
 epsilon_start: 1.0         # ref: CleanRL dqn.py
 epsilon_end: 0.05          # ref: CleanRL dqn.py
