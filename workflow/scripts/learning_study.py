@@ -46,6 +46,9 @@ ROOM_CONFIG = ("grid_size=8", "max_steps=40", "total_steps=16000", "train_freque
                "final_eval_tasks=300", "eval_every=1000", "checkpoint_every=100000", f"train_map={ROOM}",
                f"curriculum_stages=[{ROOM}]")
 # The first 16x16 runs: the learner before the replay-ratio question.
+# Half-length 16x16 runs for CLARS-DQN's parts: ε still reaches its floor at 40000 steps (PER's β
+# anneals over the shorter run).
+HALF_16 = ("total_steps=100000", "exploration_fraction=0.4", "train_map=blank")
 FIRST_16 = ("total_steps=60000", "train_frequency=2", "exploration_fraction=0.3", "checkpoint_every=10000",
             "eval_every=2000")
 
@@ -83,6 +86,8 @@ SETTINGS = [
             seeds=(0,)),
     Setting("blank_per", "CLARS-DQN's parts on 16x16 blank", "clars_dqn", ("train_map=blank",), ("--no-cl", "--no-ars"),
             seeds=(0,)),
+    Setting("blank_per_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("--no-cl", "--no-ars")),
+    Setting("blank_ars_per_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("--no-cl",)),
 ]
 
 
