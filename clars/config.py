@@ -10,8 +10,12 @@ import yaml
 from clars.errors import ClarsError
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_CONFIG = REPO_ROOT / "workflow" / "config.yaml"
-SCHEMA = REPO_ROOT / "workflow" / "schemas" / "config.schema.yaml"
+# A wheel ships the config and its schema inside the package (pyproject.toml puts them at
+# clars/workflow); a clone or an editable install reads the repository's workflow/.
+_PACKAGED = Path(__file__).resolve().parent / "workflow"
+WORKFLOW_DIR = _PACKAGED if _PACKAGED.is_dir() else REPO_ROOT / "workflow"
+DEFAULT_CONFIG = WORKFLOW_DIR / "config.yaml"
+SCHEMA = WORKFLOW_DIR / "schemas" / "config.schema.yaml"
 
 
 class ConfigError(ClarsError):

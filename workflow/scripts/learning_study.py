@@ -88,6 +88,9 @@ SETTINGS = [
             seeds=(0,)),
     Setting("blank_per_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("--no-cl", "--no-ars")),
     Setting("blank_ars_per_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("--no-cl",)),
+    # ARS's machinery running (r_η and V learn) but its reward weighted 0: separates the shaping's
+    # effect from the code path's.
+    Setting("blank_ars_w0_per_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_weight=0"), ("--no-cl",)),
 ]
 
 
