@@ -1,6 +1,7 @@
 """The training loops: the ARS meta-gradient against its closed form, the curriculum's stage rule,
 learning on a small map, determinism, resume, the ablation switches and failure modes."""
 
+import importlib
 import json
 
 import numpy as np
@@ -16,6 +17,7 @@ from clars.curriculum import Curriculum
 from clars.layouts import make_tasks
 from clars.learner import Clock, n_step_returns
 from clars.mapfile import write_map, write_tasks
+from clars.methods import METHODS, OWN_KEYS, keys_not_read
 
 TINY = ["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8", "train_frequency=4",
         "final_eval_tasks=10", "eval_tasks=10", "eval_every=40", "checkpoint_every=32", "curriculum_eval_every=24",
@@ -244,6 +246,32 @@ def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path
     model = "model.safetensors"
     assert (tmp_path / "cut" / model).read_bytes() == (tmp_path / "whole" / model).read_bytes()
     assert resumed.get("stage_changes") == whole.get("stage_changes")
+
+
+# Valid values, each unlike the default, for every key that only one method reads.
+OTHER_VALUES = {"iddqn_weight": 0.4, "eppe_weight": 0.3, "eppe_adapt_every": 3, "eppe_adapt_rate": 0.2,
+                "count_beta": 0.2, "ars_weight": 0.5, "ars_learning_rate": 0.01, "critic_learning_rate": 0.01,
+                "ars_update_every": 1, "ars_window": 32, "tau_min": 0.3, "per_alpha": 0.9, "per_beta_start": 0.1,
+                "per_eps": 0.1, "curriculum_stages": ["blank", "fishbone"], "curriculum_eval_every": 8,
+                "curriculum_eval_tasks": 3, "curriculum_threshold": 0.0}
+
+
+def test_other_value_table_covers_every_methods_own_keys():
+    assert set(OTHER_VALUES) == {key for keys in OWN_KEYS.values() for key in keys}
+
+
+@pytest.mark.parametrize("method", list(METHODS))
+def test_a_method_reads_none_of_the_other_methods_keys(tmp_path, method):
+    """What lets the pipeline keep a run when only another method's key changes (OWN_KEYS)."""
+    train = importlib.import_module(f"clars.{method}").train
+    cfg = load_config(overrides=TINY)
+    changed = {**cfg, **{k: OTHER_VALUES[k] for k in keys_not_read(method)}}
+    assert any(changed[k] != cfg[k] for k in keys_not_read(method))
+    train(cfg, 0, tmp_path / "default")
+    train(changed, 0, tmp_path / "changed")
+    assert metrics_without_wall(tmp_path / "changed") == metrics_without_wall(tmp_path / "default")
+    model = "model.safetensors"
+    assert (tmp_path / "changed" / model).read_bytes() == (tmp_path / "default" / model).read_bytes()
 
 
 # ---- every method file and switch runs; failure modes

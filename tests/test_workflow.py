@@ -320,10 +320,16 @@ def test_verify_passes_then_finds_a_changed_table_and_a_foreign_run(tmp_path):
     summary = root / "runs" / "dqn" / "seed1" / "summary.json"
     data = json.loads(summary.read_text())
     data["config"]["total_steps"] = 7
+    data["config"]["ars_learning_rate"] = 0.5  # a key DQN never reads (clars.methods.OWN_KEYS)
     summary.write_text(json.dumps(data))
+    clars_summary = root / "runs" / "clars_dqn" / "seed0" / "summary.json"
+    data = json.loads(clars_summary.read_text())
+    data["config"]["ars_learning_rate"] = 0.5
+    clars_summary.write_text(json.dumps(data))
     problems = verify.verify(root, tmp_path / "v")
     assert any("table2_training.md: differs" in p for p in problems)
-    assert any("dqn/seed1/summary.json: trained with total_steps = 7" in p for p in problems)
+    assert any("dqn/seed1/summary.json: trained with total_steps = 7" in p and "more keys" not in p for p in problems)
+    assert any("clars_dqn/seed0/summary.json: trained with ars_learning_rate = 0.5" in p for p in problems)
 
 
 # ---- figures (the curves need only metrics and summaries) ------------------------------------------

@@ -26,6 +26,7 @@ from pipeline import PIPELINE_KEYS
 
 from clars.config import load_config
 from clars.io import atomic_write
+from clars.methods import keys_not_read
 
 # Keys that change what a run learns (the device does not, nor do the pipeline's own keys).
 TRAINING_KEYS = set(load_config()) - {"device", *PIPELINE_KEYS}
@@ -147,7 +148,8 @@ def collect(out: Path):
                 continue
             summary = json.loads((run / "summary.json").read_text())
             expected = load_config(overrides=list(setting.sets))
-            changed = sorted(k for k in expected if k in TRAINING_KEYS and summary["config"].get(k) != expected[k])
+            read = TRAINING_KEYS - keys_not_read(setting.method)
+            changed = sorted(k for k in expected if k in read and summary["config"].get(k) != expected[k])
             if changed:
                 sys.exit(f"{run}: trained with {changed[0]} = {summary['config'].get(changed[0])!r}, "
                          f"setting {setting.name} gives {expected[changed[0]]!r} now; retrain it or fix the setting")

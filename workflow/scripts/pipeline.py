@@ -15,7 +15,7 @@ from pathlib import Path
 
 import yaml
 
-from clars.methods import BASELINES, CLARS_PARTS, METHODS  # noqa: F401  (BASELINES: for the scripts)
+from clars.methods import BASELINES, CLARS_PARTS, METHODS, keys_not_read  # noqa: F401  (BASELINES: for the scripts)
 
 # Config keys only the workflow reads; `clars train` ignores them, so changing one never retrains.
 PIPELINE_KEYS = ("seeds", "sensitivity_weights", "eval_layouts", "rollout_episodes", "bootstrap_samples",
@@ -149,8 +149,10 @@ def retype_cli_lists(config: dict) -> None:
 
 
 def training_config(config: dict, run: Run) -> dict:
-    """The config keys that determine a run's training, with the run's own overrides."""
-    cfg = {k: v for k, v in config.items() if k not in PIPELINE_KEYS}
+    """The config keys that determine a run's training (not the pipeline's, nor those only other
+    methods read: clars.methods.OWN_KEYS), with the run's own overrides."""
+    ignored = {*PIPELINE_KEYS, *keys_not_read(run.method)}
+    cfg = {k: v for k, v in config.items() if k not in ignored}
     cfg.update(run.sets)
     return cfg
 

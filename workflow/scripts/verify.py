@@ -15,7 +15,7 @@ from pathlib import Path
 
 from analysis import Results, ResultsError
 from claims import write_claims
-from pipeline import PIPELINE_KEYS, all_runs, read_yaml, training_config
+from pipeline import PIPELINE_KEYS, all_runs, keys_not_read, read_yaml, training_config
 from tables import write_tables
 
 MAX_DIFF_LINES = 40  # of each differing file's diff
@@ -44,7 +44,8 @@ def check_run_configs(res: Results) -> list[str]:
     for run in all_runs(res.config).values():
         expected = training_config(res.config, run)
         for seed in res.seeds:
-            got = {k: v for k, v in res.summary(run.id, seed)["config"].items() if k not in PIPELINE_KEYS}
+            got = {k: v for k, v in res.summary(run.id, seed)["config"].items()
+                   if k not in PIPELINE_KEYS and k not in keys_not_read(run.method)}
             wrong = sorted(k for k in expected.keys() | got.keys() if expected.get(k) != got.get(k))
             if wrong:
                 k = wrong[0]
