@@ -36,8 +36,8 @@ eval_every: 4000           # ours: environment steps between greedy evaluations 
 eval_tasks: 100            # ours: the first 100 of the training map's fixed tasks (~0.3 s an evaluation, not counted as training time)
 train_map: fishbone        # paper section 4: the baselines (and the last curriculum stage) train on fishbone
 
-# The sections below belong to one method each (clars/methods.py OWN_KEYS): changing a key there
-# makes only that method's runs stale.
+# The ARS, PER, curriculum and baselines sections hold keys that one method reads (clars/methods.py
+# OWN_KEYS): changing one makes only that method's runs stale.
 
 # ---- ARS, adaptive reward shaping (sections 3.1, 3.2; ExploRS, Devidze et al. 2022) ----
 ars_weight: 0.1            # paper section 4.1: w ∈ {0.1, 0.3, 0.5} studied; ours: 0.1 as the default
