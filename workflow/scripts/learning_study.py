@@ -92,6 +92,11 @@ SETTINGS = [
     # ARS's machinery running (r_η and V learn) but its reward weighted 0: separates the shaping's
     # effect from the code path's.
     Setting("blank_ars_w0_per_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_weight=0"), ("--no-cl",)),
+    # α_η, the step size of (13): at 1e-4 r_η ends at ±1 per action in every state (learning.md item 10).
+    Setting("blank_ars_per_eta1e-5_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_learning_rate=0.00001"),
+            ("--no-cl",)),
+    Setting("blank_ars_per_eta1e-6_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_learning_rate=0.000001"),
+            ("--no-cl",)),
 ]
 
 
