@@ -115,7 +115,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("method", choices=METHODS)
     p.add_argument("--seed", type=int, required=True)
     p.add_argument("--out", required=True, help="run folder")
-    p.add_argument("--config", default=None, help="config file (default: workflow/config.yaml)")
+    p.add_argument("--config", default=None, help="config file whose keys replace the defaults of workflow/config.yaml")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
     p.add_argument("--no-ars", action="store_true", help="clars_dqn without adaptive reward shaping")
     p.add_argument("--no-per", action="store_true", help="clars_dqn with uniform instead of prioritized replay")

@@ -1,4 +1,5 @@
-"""The run configuration: ``workflow/config.yaml``, checked against its schema, with ``--set`` overrides."""
+"""The run configuration: ``workflow/config.yaml``, optionally a config file layered over it (the
+keys it names replace the defaults), then ``--set`` overrides; checked against the schema."""
 
 from __future__ import annotations
 
@@ -52,9 +53,7 @@ def parse_overrides(pairs: list[str], config: dict, source: str = "--set") -> di
     return overrides
 
 
-def load_config(path: str | Path | None = None, overrides: list[str] = ()) -> dict:
-    """Read, override and validate a config; every problem is one ConfigError line."""
-    path = Path(path) if path else DEFAULT_CONFIG
+def _read(path: Path) -> dict:
     try:
         config = yaml.safe_load(path.read_text())
     except FileNotFoundError:
@@ -64,6 +63,21 @@ def load_config(path: str | Path | None = None, overrides: list[str] = ()) -> di
         raise ConfigError(f"{path}:{'' if line is None else line + 1}: not valid YAML") from None
     if not isinstance(config, dict):
         raise ConfigError(f"{path}: expected a mapping of keys to values")
-    validate(config, path)
+    return config
+
+
+def load_config(path: str | Path | None = None, overrides: list[str] = ()) -> dict:
+    """The defaults, the keys of the config file ``path`` over them, then ``overrides``; every
+    problem is one ConfigError line naming the file."""
+    config = validate(_read(DEFAULT_CONFIG), DEFAULT_CONFIG)
+    source = DEFAULT_CONFIG
+    if path is not None:
+        source = Path(path)
+        layer = _read(source)
+        unknown = sorted(set(layer) - set(config))
+        if unknown:
+            raise ConfigError(f"{source}: unknown key {unknown[0]!r}; valid keys: {', '.join(sorted(config))}")
+        config.update(layer)
+        validate(config, source)
     config.update(parse_overrides(list(overrides), config))
-    return validate(config, f"{path} with --set {' '.join(overrides)}" if overrides else path)
+    return validate(config, f"{source} with --set {' '.join(overrides)}" if overrides else source)

@@ -6,6 +6,7 @@ import pytest
 
 import clars
 from clars.cli import main, parser
+from clars.config import load_config
 
 TINY = ["--set", "total_steps=12", "--set", "n_envs=2", "--set", "final_eval_tasks=4"]
 
@@ -46,6 +47,20 @@ def test_missing_and_malformed_config_files(tmp_path, capsys):
     bad.write_text("total_steps: [1,\n")
     exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--config", str(bad)], capsys,
            "bad.yaml", "not valid YAML")
+
+
+def test_a_config_file_replaces_only_the_defaults_it_names(tmp_path, capsys):
+    partial = tmp_path / "partial.yaml"
+    partial.write_text("gamma: 0.9\nars_weight: 0.3\n")
+    cfg = load_config(partial, ["ars_weight=0.5"])
+    assert cfg == {**load_config(), "gamma": 0.9, "ars_weight": 0.5}
+    partial.write_text("gamma: 0.9\ngama: 0.8\n")
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--config", str(partial)], capsys,
+           "partial.yaml", "unknown key 'gama'")
+    partial.write_text("gamma: 2\n")
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--config", str(partial)], capsys,
+           "partial.yaml: gamma:")
+    assert not (tmp_path / "r").exists()
 
 
 def test_check_map_on_a_malformed_map(tmp_path, capsys):

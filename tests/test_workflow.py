@@ -146,25 +146,24 @@ def test_runs_are_trained_once_and_roles_share_them():
 
 def test_ars_dqn_is_clars_dqn_without_the_curriculum():
     run = pipeline.ars_dqn_run(0.3)
-    assert pipeline.train_args(run, {}) == "clars_dqn --no-cl --set ars_weight=0.3"
-    assert pipeline.train_args(pipeline.iddqn_run(0.5), {}) == "iddqn --set iddqn_weight=0.5"
+    assert pipeline.train_args(run) == "clars_dqn --no-cl" and run.sets == (("ars_weight", 0.3),)
+    assert pipeline.train_args(pipeline.iddqn_run(0.5)) == "iddqn"
 
 
-def test_train_args_pass_every_changed_training_key_and_the_run_wins():
-    cfg = small_config(per_eps=2e-05, curriculum_stages=["blank", "fishbone"], ars_weight=0.2)
-    changed = pipeline.overrides(cfg, BASE)
-    assert "seeds" not in changed and "bootstrap_samples" not in changed  # pipeline keys never reach training
-    args = pipeline.train_args(pipeline.ars_dqn_run(0.5), changed)
-    assert "--set per_eps=2.0e-05" in args and "--set 'curriculum_stages=[blank, fishbone]'" in args
-    assert args.count("ars_weight") == 1 and "ars_weight=0.5" in args
+def test_a_runs_config_file_holds_the_keys_it_reads_and_loads_back_unchanged(tmp_path):
+    from clars.config import load_config
 
-
-def test_yaml_values_read_back_as_clars_config_parses_them():
-    from clars.config import parse_overrides
-
-    for value in (1e-05, 0.1, 3, True, ["blank", "fishbone"], [0, 1]):
-        text = pipeline.yaml_value(value)
-        assert parse_overrides([f"per_eps={text}"], {"per_eps": None})["per_eps"] == value
+    cfg = small_config(per_eps=2e-05, curriculum_stages=["blank", "fishbone"], ars_weight=0.2, iddqn_weight=0.4)
+    for run, own, foreign in ((pipeline.ars_dqn_run(0.5), "per_eps", "iddqn_weight"),
+                              (pipeline.Run("dqn", "dqn"), "gamma", "per_eps")):
+        path = tmp_path / f"{run.id}.yaml"
+        path.write_text(pipeline.run_config_text(cfg, run))
+        written = yaml.safe_load(path.read_text())
+        assert written == pipeline.training_config(cfg, run) and list(written) == [k for k in cfg if k in written]
+        assert own in written and foreign not in written and "seeds" not in written  # not read: not written
+        assert load_config(path) == {**load_config(), **written}  # what clars train trains on
+    ars = yaml.safe_load(pipeline.run_config_text(cfg, pipeline.ars_dqn_run(0.5)))
+    assert ars["ars_weight"] == 0.5 and ars["per_eps"] == 2e-05 and ars["curriculum_stages"] == ["blank", "fishbone"]
 
 
 def test_cli_lists_are_retyped():
@@ -640,9 +639,11 @@ def test_smoke_profile_trains_on_its_own_config(tmp_path):
     text = out.stdout + out.stderr
     smoke = pipeline.read_yaml(REPO / "workflow" / "profiles" / "smoke" / "smoke.yaml")
     assert job_counts(text)["train"] == len(pipeline.all_runs({**BASE, **smoke})) * len(smoke["seeds"])
-    line = next(ln for ln in text.splitlines() if "clars train clars_dqn --no-cl" in ln and "ars_weight=0.5" in ln)
-    assert f"--set total_steps={smoke['total_steps']}" in line and f"--out {smoke['results_dir']}/runs/" in line
-    assert "--resume --threads 1" in line
+    run_config = f"{smoke['results_dir']}/runs/ars_dqn_w0.5/config.yaml"
+    line = next(ln for ln in text.splitlines() if f"clars train clars_dqn --no-cl --config {run_config}" in ln)
+    assert f"--out {smoke['results_dir']}/runs/" in line and "--resume --threads 1" in line
+    written = yaml.safe_load(pipeline.run_config_text({**BASE, **smoke}, pipeline.ars_dqn_run(0.5)))
+    assert written["total_steps"] == smoke["total_steps"] and written["ars_weight"] == 0.5
     stamp = re.search(rf"provenance\.py stamp --out {re.escape(smoke['results_dir'])}/runs/ars_dqn_w0\.5/seed(\d+)/"
                       rf"{re.escape(pipeline.TRAINED_AT)}", line)  # the dry run lists the seeds in any order
     assert stamp and f"--seed {stamp[1]} " in line

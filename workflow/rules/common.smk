@@ -17,11 +17,7 @@ for _layout in [*LAYOUTS, config["train_map"], *config["curriculum_stages"]]:
         raise WorkflowError(f"config: layout {_layout!r}: the pipeline takes layout names from maps/ "
                             "(a .map path works for clars train and clars evaluate by hand)")
 
-# clars train reads workflow/config.yaml; every training key Snakemake's config changes (through
-# --configfile, --config or a profile) is passed to it with --set, so runs train on exactly the
-# config Snakemake shows, and a changed training key re-runs training (the params change).
-BASE_CONFIG = pipeline.read_yaml("workflow/config.yaml")
-TRAIN_OVERRIDES = pipeline.overrides(config, BASE_CONFIG)
+BASE_CONFIG = pipeline.read_yaml("workflow/config.yaml")  # its key order is results/config.yaml's
 
 
 def settled(files):

@@ -1,12 +1,27 @@
-# Training: one job per (configuration, seed). An interrupted job resumes from the run folder's
-# checkpoint.pt, which is not a declared output, so Snakemake leaves it in place. Before training
-# starts, the job stamps the run folder with the version of the code it trains with
-# (trained_at.json, for PROVENANCE.json).
+# Training: one config file per configuration, then one job per (configuration, seed). An
+# interrupted job resumes from the run folder's checkpoint.pt, which is not a declared output, so
+# Snakemake leaves it in place. Before training starts, the job stamps the run folder with the
+# version of the code it trains with (trained_at.json, for PROVENANCE.json).
+
+
+rule run_config:
+    output:
+        f"{R}/runs/{{run_id}}/config.yaml",
+    params:
+        # Recorded by Snakemake: a changed key that the run reads rewrites the file and so retrains
+        # the run, while a pipeline key (seeds, bootstrap_samples, ...) or another method's key does not.
+        text=lambda wc: pipeline.run_config_text(config, RUNS[wc.run_id]),
+    localrule: True
+    run:
+        from clars.io import atomic_write
+
+        atomic_write(output[0], params.text)
 
 
 rule train:
     input:
-        lambda wc: settled(pipeline.training_inputs(RUNS[wc.run_id], config)),
+        maps=lambda wc: settled(pipeline.training_inputs(RUNS[wc.run_id], config)),
+        config=lambda wc: settled([f"{R}/runs/{wc.run_id}/config.yaml"]),
     output:
         metrics=f"{R}/runs/{{run_id}}/seed{{seed}}/metrics.jsonl",
         summary=f"{R}/runs/{{run_id}}/seed{{seed}}/summary.json",
@@ -14,10 +29,7 @@ rule train:
         trained_at=f"{R}/runs/{{run_id}}/seed{{seed}}/{pipeline.TRAINED_AT}",
     params:
         out=lambda wc: run_dir(wc.run_id, wc.seed),
-        args=lambda wc: pipeline.train_args(RUNS[wc.run_id], TRAIN_OVERRIDES),
-        # Not used by the command: recorded by Snakemake so that a changed training key re-runs
-        # the job, while a changed pipeline key (seeds, bootstrap_samples, ...) does not.
-        training=lambda wc: pipeline.config_json(pipeline.training_config(config, RUNS[wc.run_id])),
+        args=lambda wc: pipeline.train_args(RUNS[wc.run_id]),
     log:
         f"{R}/logs/train/{{run_id}}/seed{{seed}}.log",
     benchmark:
@@ -25,5 +37,5 @@ rule train:
     threads: 1
     shell:
         "(python workflow/scripts/provenance.py stamp --out {output.trained_at}"
-        " && clars train {params.args} --seed {wildcards.seed} --out {params.out} --config workflow/config.yaml"
+        " && clars train {params.args} --config {input.config} --seed {wildcards.seed} --out {params.out}"
         " --resume --threads {threads}) > {log} 2>&1"

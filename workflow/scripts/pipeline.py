@@ -1,5 +1,5 @@
 """What the pipeline runs: the training configurations, their ids, their roles in the paper's
-tables and figures, and the ``clars train`` arguments that reproduce Snakemake's config.
+tables and figures, and what each run's `clars train` reads (its method, switches and config file).
 
 The Snakefile (which trains every configuration once) and the table, figure and claim scripts
 (which look runs up by their role) both import this module, so they cannot disagree about which
@@ -130,15 +130,6 @@ def read_yaml(path) -> dict:
     return yaml.safe_load(Path(path).read_text(encoding="utf-8"))
 
 
-def yaml_value(value) -> str:
-    """``value`` as YAML flow text that `clars.config.parse_overrides` reads back unchanged
-    (``1e-05`` would come back a string; PyYAML writes ``1.0e-05``)."""
-    text = yaml.safe_dump(value, default_flow_style=True, width=10**6).strip()
-    text = text.removesuffix("\n...").removesuffix("...").strip()
-    assert yaml.safe_load(text) == value, (value, text)
-    return text
-
-
 def retype_cli_lists(config: dict) -> None:
     """Snakemake parses ``--config seeds=[0,1]`` (and a profile's ``config:``) with YAML's base
     loader, which keeps every list element a string; read those elements as YAML so the schema
@@ -157,20 +148,15 @@ def training_config(config: dict, run: Run) -> dict:
     return cfg
 
 
-def overrides(config: dict, base: dict) -> dict:
-    """Training keys whose value in Snakemake's config (after ``--configfile``, ``--config`` and a
-    profile's overrides) differs from ``base``, the file ``clars train --config`` reads."""
-    return {k: v for k, v in config.items() if k not in PIPELINE_KEYS and (k not in base or base[k] != v)}
+def run_config_text(config: dict, run: Run) -> str:
+    """The file `clars train --config` reads for ``run``: the keys its training reads, as
+    Snakemake's config gives them, in the config's order (the rest are the package defaults)."""
+    return yaml.safe_dump(training_config(config, run), sort_keys=False, allow_unicode=True, width=10**6)
 
 
-def train_args(run: Run, config_overrides: dict) -> str:
-    """``<method> [flags] --set k=v ...`` for ``clars train``, shell-quoted; the run's own values
-    win over the config's."""
-    sets = {**config_overrides, **dict(run.sets)}
-    words = [run.method, *run.flags]
-    for key, value in sets.items():
-        words += ["--set", f"{key}={yaml_value(value)}"]
-    return shlex.join(words)
+def train_args(run: Run) -> str:
+    """``<method> [--no-PART ...]`` for ``clars train``; the values come from the run's config file."""
+    return shlex.join([run.method, *run.flags])
 
 
 def map_file(name: str, maps_dir: str = "maps") -> str:
