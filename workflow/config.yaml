@@ -1,8 +1,9 @@
 # CLARS reproduction: every hyperparameter, with where its value comes from.
 #   paper: stated in the paper (section given)   ref: from the cited work it follows (named)
 #   ours:  the paper is silent (its Table 1 is not in our text); why we chose the value
-# `clars train --set key=value` overrides any key of the training part; the schema is
-# workflow/schemas/config.schema.yaml.
+# `clars train --set key=value` overrides any key of the training part, and `--config FILE` the
+# keys FILE names (the pipeline writes each run's as results/runs/<run>/config.yaml); the schema
+# is workflow/schemas/config.schema.yaml.
 
 # ---- environment (section 2) ----
 grid_size: 16              # ours: the layouts' side; the smallest at which all eight stay recognizable (see paper_figures/layouts.png); one update costs ~0.7x a 20x20 one

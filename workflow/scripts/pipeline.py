@@ -39,8 +39,9 @@ TRAINED_AT = "trained_at.json"
 
 @dataclass(frozen=True)
 class Run:
-    """One training configuration: ``clars train <method> [--no-PART ...] [--set key=value ...]``.
-    ``off`` names the parts of CLARS-DQN (clars.methods.CLARS_PARTS) an ablation switches off."""
+    """One training configuration: ``clars train <method> [--no-PART ...]`` on the config with
+    ``sets`` over it. ``off`` names the parts of CLARS-DQN (clars.methods.CLARS_PARTS) an ablation
+    switches off."""
 
     id: str
     method: str
