@@ -145,6 +145,44 @@ def train(names: list[str], jobs: int, seeds: list[int] | None = None):
 # (its settings, summary figures and progress curve), and the report is drawn from those files.
 
 
+def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
+    """What a finished ARS run's r_η does on ``n_states`` random states of its map: the mean and the
+    share of positive values per action (a state-independent r_η has ±1 and 0 or 1 there), the
+    share saturated (|r_η| > 0.9), and w·r_in at the actions ε-greedy does not prefer against the
+    Q-network's action gap (largest minus second largest Q)."""
+    import torch
+
+    from clars.clars_dqn import behaviour_centred
+    from clars.env import TaskSampler
+    from clars.evaluate import load_intrinsic, load_policy
+    from clars.mapfile import load_map
+    from clars.nets import build_labels
+
+    q_net, summary = load_policy(run)
+    r_eta = load_intrinsic(run)
+    cfg = summary["config"]
+    _, blocked = load_map(map_name)
+    agents, goals = TaskSampler(blocked).sample(np.random.default_rng(0), n_states)
+    labels = build_labels(torch.from_numpy(blocked[None].astype(np.int8)), torch.zeros(n_states, dtype=torch.long),
+                          torch.from_numpy(agents), torch.from_numpy(goals))
+    with torch.no_grad():
+        q_values, r_values = q_net(labels), r_eta(labels)
+        r_in = torch.stack([behaviour_centred(r_values, q_values, torch.full((n_states,), a), cfg["epsilon_end"])
+                            for a in range(r_values.shape[1])], 1)
+    top2 = q_values.topk(2, dim=1).values
+    gap = (top2[:, 0] - top2[:, 1]).numpy()
+    others = np.ones(r_in.shape, bool)
+    others[np.arange(n_states), q_values.argmax(1).numpy()] = False
+    w_r_in = np.abs(cfg["ars_weight"] * r_in.numpy())
+    return {"map": map_name, "states": n_states,
+            "r_eta_mean_per_action": [round(float(v), 3) for v in r_values.mean(0)],
+            "r_eta_positive_per_action": [round(float(v), 3) for v in (r_values > 0).float().mean(0)],
+            "r_eta_saturated": round(float((r_values.abs() > 0.9).float().mean()), 3),
+            "median_abs_w_r_in_other_actions": round(float(np.median(w_r_in[others])), 4),
+            "median_q_gap": round(float(np.median(gap)), 4),
+            "share_where_w_r_in_exceeds_the_gap": round(float(np.mean(np.where(others, w_r_in, 0).max(1) > gap)), 3)}
+
+
 def collect(out: Path):
     for setting in SETTINGS:
         for seed in setting.seeds:
@@ -166,6 +204,8 @@ def collect(out: Path):
                       **{k: summary["config"][k] for k in ("train_frequency", "learning_starts", "batch_size")},
                       "curve": {"env_steps": [p[0] for p in points], "train_seconds": [p[1] for p in points],
                                 "greedy_success_rate": [p[2] for p in points]}}
+            if "r_eta" in summary["parameters"]:
+                record["shaping"] = shaping_at_the_end(run, summary["config"]["train_map"])
             path = out / "learning" / setting.name / f"seed{seed}.json"
             path.parent.mkdir(parents=True, exist_ok=True)
             atomic_write(path, json.dumps(record, indent=1, sort_keys=True) + "\n")
@@ -212,6 +252,24 @@ def report_table(runs: dict[str, list[dict]]) -> list[str]:
                         f"| {final['success_rate']:.3f} (of {final['n_tasks']}) "
                         f"| {max(curve, default=float('nan')):.2f} "
                         "| {:.0f} | {:.0f} | {:.0f} |".format(*first_at(run)))
+    return rows
+
+
+def shaping_table(runs: dict[str, list[dict]]) -> list[str]:
+    """r_η at the end of each ARS run (`shaping_at_the_end`)."""
+    rows = ["| setting | seed | map | mean r_η per action (up, down, left, right) | share > 0 per action "
+            "| share saturated | median w·\\|r_in\\| at the other actions | median Q gap "
+            "| states where it exceeds the gap |",
+            "| --- | ---: | --- | --- | --- | ---: | ---: | ---: | ---: |"]
+    for name, group in runs.items():
+        for run in group:
+            if "shaping" in run:
+                sh = run["shaping"]
+                rows.append(f"| {name} | {run['seed']} | {Path(sh['map']).stem} "
+                            f"| {', '.join(f'{v:+.2f}' for v in sh['r_eta_mean_per_action'])} "
+                            f"| {', '.join(f'{v:.2f}' for v in sh['r_eta_positive_per_action'])} "
+                            f"| {sh['r_eta_saturated']:.2f} | {sh['median_abs_w_r_in_other_actions']:.4f} "
+                            f"| {sh['median_q_gap']:.4f} | {sh['share_where_w_r_in_exceeds_the_gap']:.2f} |")
     return rows
 
 
@@ -267,7 +325,8 @@ def report(out: Path):
     notes = out / "learning.md"
     text = notes.read_text() if notes.exists() else ""
     begin, end = "<!-- runs:begin (written by learning_study.py report) -->", "<!-- runs:end -->"
-    table = "\n".join([begin, *report_table(runs), end])
+    table = "\n".join([begin, *report_table(runs), "", "r_η at the end of each ARS run, on 2000 random states of its "
+                        "map (`shaping_at_the_end`):", "", *shaping_table(runs), end])
     if begin in text:
         text = text[: text.index(begin)] + table + text[text.index(end) + len(end):]
     else:
