@@ -6,19 +6,25 @@ METHODS = {"dqn": "DQN", "iddqn": "IDDQN", "eppe_dqn": "EPPE-DQN", "count_dqn": 
 BASELINES = ("dqn", "iddqn", "eppe_dqn", "count_dqn")
 CLARS_PARTS = ("ars", "per", "cl")  # the parts of CLARS-DQN an ablation can switch off
 
-# The config keys that only one method reads (workflow/config.yaml's method sections); every other
-# training key is shared by all five. A run is stale only when a key it reads changes, so tuning
-# ARS does not retrain DQN (tests/test_training.py checks that the others' keys change nothing).
+# The config keys that only one method reads (workflow/config.yaml's method sections), and those
+# CLARS-DQN reads only while a part is on; every other training key is shared by all five. A run is
+# stale only when a key it reads changes, so tuning ARS retrains neither DQN nor CLARS-DQN without
+# ARS (tests/test_training.py checks that the other keys change nothing).
+PART_KEYS = {
+    "ars": ("ars_weight", "ars_learning_rate", "critic_learning_rate", "ars_update_every", "ars_window", "tau_min"),
+    "per": ("per_alpha", "per_beta_start", "per_eps"),
+    "cl": ("curriculum_stages", "curriculum_eval_every", "curriculum_eval_tasks", "curriculum_threshold"),
+}
 OWN_KEYS = {
     "iddqn": ("iddqn_weight",),
     "eppe_dqn": ("eppe_weight", "eppe_adapt_every", "eppe_adapt_rate"),
     "count_dqn": ("count_beta",),
-    "clars_dqn": ("ars_weight", "ars_learning_rate", "critic_learning_rate", "ars_update_every", "ars_window",
-                  "tau_min", "per_alpha", "per_beta_start", "per_eps", "curriculum_stages", "curriculum_eval_every",
-                  "curriculum_eval_tasks", "curriculum_threshold"),
+    "clars_dqn": tuple(key for part in CLARS_PARTS for key in PART_KEYS[part]),
 }
 
 
-def keys_not_read(method: str) -> set[str]:
-    """The config keys of the other methods: ``method``'s training never reads them."""
-    return {key for other, keys in OWN_KEYS.items() if other != method for key in keys}
+def keys_not_read(method: str, off=()) -> set[str]:
+    """The config keys a run of ``method`` with the CLARS parts ``off`` switched off never reads:
+    the other methods' own keys and the switched-off parts'."""
+    return {key for other, keys in OWN_KEYS.items() if other != method for key in keys} | {
+        key for part in off for key in PART_KEYS[part]}

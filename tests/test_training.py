@@ -1,6 +1,7 @@
 """The training loops: the ARS meta-gradient against its closed form, the curriculum's stage rule,
 learning on a small map, determinism, resume, the ablation switches and failure modes."""
 
+import functools
 import importlib
 import json
 
@@ -17,7 +18,7 @@ from clars.curriculum import Curriculum
 from clars.layouts import make_tasks
 from clars.learner import Clock, n_step_returns
 from clars.mapfile import write_map, write_tasks
-from clars.methods import METHODS, OWN_KEYS, keys_not_read
+from clars.methods import CLARS_PARTS, METHODS, OWN_KEYS, keys_not_read
 
 TINY = ["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8", "train_frequency=4",
         "final_eval_tasks=10", "eval_tasks=10", "eval_every=40", "checkpoint_every=32", "curriculum_eval_every=24",
@@ -260,13 +261,18 @@ def test_other_value_table_covers_every_methods_own_keys():
     assert set(OTHER_VALUES) == {key for keys in OWN_KEYS.values() for key in keys}
 
 
-@pytest.mark.parametrize("method", list(METHODS))
-def test_a_method_reads_none_of_the_other_methods_keys(tmp_path, method):
-    """What lets the pipeline keep a run when only another method's key changes (OWN_KEYS)."""
+@pytest.mark.parametrize(("method", "off"), [*((m, ()) for m in METHODS), *(("clars_dqn", (p,)) for p in CLARS_PARTS)])
+def test_a_run_reads_none_of_the_keys_it_is_said_not_to(tmp_path, method, off):
+    """What lets the pipeline keep a run when only a key of another method, or of a switched-off
+    part, changes (clars.methods.keys_not_read)."""
     train = importlib.import_module(f"clars.{method}").train
+    if off:
+        switches = Switches(**{part: False for part in off})
+        train = functools.partial(train, switches=switches)
     cfg = load_config(overrides=TINY)
-    changed = {**cfg, **{k: OTHER_VALUES[k] for k in keys_not_read(method)}}
-    assert any(changed[k] != cfg[k] for k in keys_not_read(method))
+    ignored = keys_not_read(method, off)
+    changed = {**cfg, **{k: OTHER_VALUES[k] for k in ignored}}
+    assert any(changed[k] != cfg[k] for k in ignored)
     train(cfg, 0, tmp_path / "default")
     train(changed, 0, tmp_path / "changed")
     assert metrics_without_wall(tmp_path / "changed") == metrics_without_wall(tmp_path / "default")

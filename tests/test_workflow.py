@@ -163,7 +163,9 @@ def test_a_runs_config_file_holds_the_keys_it_reads_and_loads_back_unchanged(tmp
         assert own in written and foreign not in written and "seeds" not in written  # not read: not written
         assert load_config(path) == {**load_config(), **written}  # what clars train trains on
     ars = yaml.safe_load(pipeline.run_config_text(cfg, pipeline.ars_dqn_run(0.5)))
-    assert ars["ars_weight"] == 0.5 and ars["per_eps"] == 2e-05 and ars["curriculum_stages"] == ["blank", "fishbone"]
+    assert ars["ars_weight"] == 0.5 and ars["per_eps"] == 2e-05 and "curriculum_stages" not in ars  # no CL
+    full = yaml.safe_load(pipeline.run_config_text(cfg, pipeline.Run("clars_dqn", "clars_dqn")))
+    assert full["curriculum_stages"] == ["blank", "fishbone"]
 
 
 def test_cli_lists_are_retyped():

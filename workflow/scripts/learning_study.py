@@ -191,7 +191,8 @@ def collect(out: Path):
                 continue
             summary = json.loads((run / "summary.json").read_text())
             expected = load_config(overrides=list(setting.sets))
-            read = TRAINING_KEYS - keys_not_read(setting.method)
+            off = [flag.removeprefix("--no-") for flag in setting.flags]
+            read = TRAINING_KEYS - keys_not_read(setting.method, off)
             changed = sorted(k for k in expected if k in read and summary["config"].get(k) != expected[k])
             if changed:
                 sys.exit(f"{run}: trained with {changed[0]} = {summary['config'].get(changed[0])!r}, "

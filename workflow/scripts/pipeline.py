@@ -142,8 +142,8 @@ def retype_cli_lists(config: dict) -> None:
 
 def training_config(config: dict, run: Run) -> dict:
     """The config keys that determine a run's training (not the pipeline's, nor those only other
-    methods read: clars.methods.OWN_KEYS), with the run's own overrides."""
-    ignored = {*PIPELINE_KEYS, *keys_not_read(run.method)}
+    methods or switched-off parts read: clars.methods.keys_not_read), with the run's own overrides."""
+    ignored = {*PIPELINE_KEYS, *keys_not_read(run.method, run.off)}
     cfg = {k: v for k, v in config.items() if k not in ignored}
     cfg.update(run.sets)
     return cfg

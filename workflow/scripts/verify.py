@@ -45,7 +45,7 @@ def check_run_configs(res: Results) -> list[str]:
         expected = training_config(res.config, run)
         for seed in res.seeds:
             got = {k: v for k, v in res.summary(run.id, seed)["config"].items()
-                   if k not in PIPELINE_KEYS and k not in keys_not_read(run.method)}
+                   if k not in PIPELINE_KEYS and k not in keys_not_read(run.method, run.off)}
             wrong = sorted(k for k in expected.keys() | got.keys() if expected.get(k) != got.get(k))
             if wrong:
                 k = wrong[0]

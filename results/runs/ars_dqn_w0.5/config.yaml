@@ -33,10 +33,3 @@ tau_min: 0.05
 per_alpha: 0.6
 per_beta_start: 0.4
 per_eps: 1.0e-05
-curriculum_stages:
-- blank
-- rectangular
-- fishbone
-curriculum_eval_every: 2000
-curriculum_eval_tasks: 100
-curriculum_threshold: 0.8

@@ -24,12 +24,6 @@ final_eval_tasks: 300
 eval_every: 4000
 eval_tasks: 100
 train_map: fishbone
-ars_weight: 0.1
-ars_learning_rate: 0.0001
-critic_learning_rate: 0.0005
-ars_update_every: 8
-ars_window: 4096
-tau_min: 0.05
 per_alpha: 0.6
 per_beta_start: 0.4
 per_eps: 1.0e-05

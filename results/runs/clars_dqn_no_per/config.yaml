@@ -30,9 +30,6 @@ critic_learning_rate: 0.0005
 ars_update_every: 8
 ars_window: 4096
 tau_min: 0.05
-per_alpha: 0.6
-per_beta_start: 0.4
-per_eps: 1.0e-05
 curriculum_stages:
 - blank
 - rectangular
