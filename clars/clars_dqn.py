@@ -31,6 +31,16 @@ is therefore r_in(s, a) = r_η(s, a) − Σ_b π_ε(b|s) r_η(s, b), centred und
 policy π_ε that chose a: its mean over the actions taken is zero in every state, so ARS can
 re-rank actions but cannot pay the agent for living, and along the greedy path it is at most
 w·1.5ε (0.0075 at w = 0.1, ε = 0.05, below λ3 = 0.01).
+
+What (13) learns here (results/benchmarks/learning.md, item 10): its objective is linear in r_η,
+and r_η's output layer starts at zero on features that barely differ between states, so it first
+learns one value per action, the same in every state, and Adam's steps (which do not shrink with the
+gradient) drive those to tanh's bounds, where the gradient to the rest of the network vanishes. At
+α_η = 1e-4 that happened within 100000 steps even at w = 0, and at w = 0.1 the ±0.2 it adds to the
+other actions' rewards (several times Q's action gaps) held greedy success on blank near 0.8. The
+default α_η is therefore small enough that r_η stays far from its bounds over a run; it then also
+stays small, so ARS changes little: a state-dependent r_η is what (13) is meant to give, and did
+not here.
 """
 
 from __future__ import annotations
