@@ -12,40 +12,33 @@ executor: slurm
 jobs: 120                        # the paper profile's 120 training jobs can all wait in the queue at once
 latency-wait: 60                 # shared file systems show a job's outputs late
 retries: 1                       # a cancelled, preempted or timed-out training job resumes from its checkpoint
+# Job status comes from sacct, the plugin's default where accounting exists (most sites): it still
+# knows a job after squeue has forgotten it. workflow/slurm/local-cluster.sh tests this path.
 default-resources:
   slurm_account: "$SBATCH_ACCOUNT"
   slurm_partition: "$SBATCH_PARTITION"
-  cpus_per_task: 1               # every rule is one process, one torch thread (`threads: 1` in workflow/rules)
-  runtime: 30                    # minutes
-  mem_mb: 2000
-# Per rule, from what each cost when measured (see the closing lines of each entry).
+  cpus_per_task: 1               # every rule is one process with one torch thread (`threads: 1`)
+  # evaluate and record: at most 18 s and 700 MB per job through the local SLURM (the smoke DAG's
+  # sacct, `workflow/slurm/local-cluster.sh smoke`), Snakemake's own start included; an
+  # evaluation is the same 300 fixed tasks and network at every scale.
+  runtime: 10                    # minutes
+  mem_mb: 2000                   # the whole job: Snakemake's job-side process and the rule's command
 set-resources:
   train:
     # The default profile's 200000-step runs took 1060-1265 s of CPU on one core, at most 400 MB
     # RSS (results/benchmarks/train/*/*.tsv); the paper's runs are 5x the steps with the same
-    # replay buffer: ~1.5-1.8 h and the same memory. 240 min leaves 2.3x for slower cores.
+    # replay buffer: ~1.5-1.8 h and the same memory. 240 min leaves 2.3x for slower cores; a job
+    # stopped at the limit resumes from its checkpoint in its retry. Memory: the default 2000 MB.
     runtime: 240
-    mem_mb: 2000
-  evaluate:
-    runtime: 15
-    mem_mb: 2000
-  record:
-    runtime: 15
-    mem_mb: 2000
-  tables:
-    runtime: 60
-    mem_mb: 8000
-  claims:
-    runtime: 60
-    mem_mb: 8000
-  figure:
-    runtime: 60
-    mem_mb: 8000
-  provenance:
-    runtime: 30
-    mem_mb: 2000
-# On a GPU partition, train there (the paper profile's `device: auto` then picks the GPU) by adding
-# to set-resources -> train (the plugin refuses --gres inside slurm_extra; `gres` is its resource):
+  # The report rules read every run's metrics: 0.11 s of CPU and 1.5 MB of arrays for a default
+  # run's metrics.jsonl (measured), so at most ~70 s and ~1 GB for the paper's 120 runs of 5x the
+  # steps, on top of the smoke's at most 16 s and 650 MB.
+  tables: {runtime: 30, mem_mb: 4000}
+  claims: {runtime: 30, mem_mb: 4000}
+  figure: {runtime: 30, mem_mb: 4000}
+  provenance: {runtime: 30, mem_mb: 4000}
+# On a GPU partition, train there (the paper profile's `device: auto` then picks the GPU) with, in
+# set-resources -> train (the plugin refuses --gres inside slurm_extra; `gres` is its resource):
 #
 #     slurm_partition: "$CLARS_GPU_PARTITION"
 #     gres: "gpu:1"
