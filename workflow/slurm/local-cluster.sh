@@ -84,7 +84,8 @@ SlurmdLogFile=$STATE/log/slurmd.log
 ProctrackType=proctrack/linuxproc
 TaskPlugin=task/none
 JobAcctGatherType=jobacct_gather/linux
-JobAcctGatherFrequency=10
+# Sample every 2 s: the smoke's jobs take seconds, and an unsampled job has no MaxRSS.
+JobAcctGatherFrequency=2
 SelectType=select/cons_tres
 SelectTypeParameters=CR_Core_Memory
 DefMemPerCPU=1000
@@ -243,7 +244,24 @@ smoke() {
     ((n_all == expected && n_done == expected)) \
         || die "smoke: sacct accounts for $n_all jobs, $n_done completed; the DAG has $expected (see $SMOKE/sacct.txt)"
     say "smoke: $expected jobs ran through SLURM, all COMPLETED per sacct, in ${wall} s of wall time"
+    per_rule "$start"
     resume
+}
+
+# What each rule's jobs cost, from SLURM's accounting since START: the largest elapsed time of a
+# job, and the largest memory of a job as the sum of its steps' peaks (the batch step holds
+# Snakemake's job-side process, the next one the rule's command): what the slurm profile's
+# resources are sized from.
+per_rule() {
+    sacct -n -P -S "$1" -E now -A $ACCOUNT -o JobID,ElapsedRaw,MaxRSS,Comment | awk -F'|' '
+        function mb(rss) { return rss ~ /K$/ ? rss / 1024 : rss ~ /M$/ ? rss + 0 : rss ~ /G$/ ? rss * 1024 : rss / 1048576 }
+        { split($1, id, "."); job = id[1] }
+        $4 != "" { rule = $4; sub(/^rule_/, "", rule); sub(/_wildcards.*/, "", rule); of[job] = rule
+                   n[rule]++; if ($2 > secs[rule]) secs[rule] = $2 }
+        $3 != "" { rss[job] += mb($3) }
+        END { for (j in of) if (rss[j] > mem[of[j]]) mem[of[j]] = rss[j]
+              printf "%-18s %5s %14s %12s\n", "rule", "jobs", "max elapsed s", "max memory MB"
+              for (r in n) printf "%-18s %5d %14d %12.0f\n", r, n[r], secs[r], mem[r] }'
 }
 
 resume() {
