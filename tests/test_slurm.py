@@ -17,12 +17,14 @@ PROFILE = yaml.safe_load(run.PROFILE.read_text(encoding="utf-8"))
 
 
 def fake_slurm(ping="Slurmctld(primary) at head is UP", partitions="batch gpu batch", accounts="lab\nlab\n",
-               ping_rc=0, sacctmgr_rc=0):
-    """A stand-in for run.run: answers the three SLURM commands the pre-flight asks."""
-    answers = {"scontrol": (ping_rc, ping), "sinfo": (0, partitions), "sacctmgr": (sacctmgr_rc, accounts)}
+               ping_rc=0, sacctmgr_rc=0, min_job_age=300):
+    """A stand-in for run.run: answers the SLURM commands the pre-flight asks."""
+    config = f"MessageTimeout          = 10 sec\nMinJobAge               = {min_job_age} sec\n"
+    answers = {"scontrol ping": (ping_rc, ping), "scontrol show": (0, config), "sinfo": (0, partitions),
+               "sacctmgr": (sacctmgr_rc, accounts)}
 
     def answer(*cmd):
-        rc, out = answers[cmd[0]]
+        rc, out = answers[cmd[0]] if cmd[0] != "scontrol" else answers[" ".join(cmd[:2])]
         return subprocess.CompletedProcess(cmd, rc, out if rc == 0 else "", "" if rc == 0 else out)
     return answer
 
@@ -100,3 +102,11 @@ def test_the_wrapper_says_one_line_and_exits_2():
     assert out.returncode == 2 and out.stdout == ""
     assert len(out.stderr.splitlines()) == 1 and out.stderr.startswith("run.py: ")
     assert "Traceback" not in out.stderr
+
+
+def test_squeue_status_needs_finished_jobs_kept_longer_than_a_status_interval(env):
+    assert PROFILE["slurm-status-command"] == "squeue"
+    assert problem(min_job_age=181) is None
+    assert problem(min_job_age=60) == ("MinJobAge is 60 s here: a finished job leaves squeue before the plugin's next "
+                                       "status check (up to 180 s apart); set slurm-status-command: sacct in "
+                                       "workflow/profiles/slurm/profile.yaml")

@@ -25,6 +25,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[2]
 PROFILE = REPO / "workflow" / "profiles" / "slurm" / "profile.yaml"
 PLUGIN = "snakemake_executor_plugin_slurm"
+MAX_STATUS_INTERVAL = 180  # seconds: the plugin's longest wait between two status queries
 TIMEOUT = 30  # seconds; an unreachable controller makes scontrol retry for a while, never forever
 
 
@@ -71,6 +72,12 @@ def problem(profile: dict, *, has_plugin: bool, has_slurm: bool, run=run, user: 
     for partition, where in values["slurm_partition"].items():
         if partition not in partitions:
             return f"unknown partition {partition!r} ({where}); this cluster has: {', '.join(partitions) or 'none'}"
+    if profile.get("slurm-status-command") == "squeue":
+        age = re.search(r"^MinJobAge\s*=\s*(\d+)", run("scontrol", "show", "config").stdout, re.MULTILINE)
+        if age and int(age[1]) <= MAX_STATUS_INTERVAL:
+            return (f"MinJobAge is {age[1]} s here: a finished job leaves squeue before the plugin's next status "
+                    f"check (up to {MAX_STATUS_INTERVAL} s apart); set slurm-status-command: sacct in "
+                    f"{PROFILE.relative_to(REPO)}")
     user = user or getpass.getuser()
     # Without accounting (sacctmgr fails or knows no associations) the account is not checked here.
     assoc = run("sacctmgr", "-n", "-P", "show", "associations", f"user={user}", "format=account")

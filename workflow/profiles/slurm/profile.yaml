@@ -12,8 +12,12 @@ executor: slurm
 jobs: 120                        # the paper profile's 120 training jobs can all wait in the queue at once
 latency-wait: 60                 # shared file systems show a job's outputs late
 retries: 1                       # a cancelled, preempted or timed-out training job resumes from its checkpoint
-# Job status comes from sacct, the plugin's default where accounting exists (most sites): it still
-# knows a job after squeue has forgotten it. workflow/slurm/local-cluster.sh tests this path.
+# Job status from squeue, not the plugin's default sacct: with this plugin version sacct reports a
+# job cancelled by hand as "CANCELLED by <uid>", which the plugin does not read as failed, so
+# Snakemake waited forever instead of retrying (workflow/slurm/local-cluster.sh resume, on a
+# local SLURM with accounting). squeue says CANCELLED; it needs MinJobAge (`scontrol show config`;
+# 300 s unless the site changed it) above the plugin's longest wait between checks, 180 s.
+slurm-status-command: squeue
 default-resources:
   slurm_account: "$SBATCH_ACCOUNT"
   slurm_partition: "$SBATCH_PARTITION"
