@@ -204,6 +204,9 @@ purge() {
     # shellcheck disable=SC2086  # one word per package
     DEBIAN_FRONTEND=noninteractive apt-get purge -y -q $packages > /dev/null
     DEBIAN_FRONTEND=noninteractive apt-get autoremove -y -q --purge > /dev/null
+    # The package's purge keeps the system database it made on install; up installed it, so no
+    # MariaDB was here before.
+    if grep -qx mariadb-server "$INSTALLED"; then rm -rf /var/lib/mysql; fi
     rm -f "$INSTALLED"
     say "purge: removed" $packages
 }

@@ -22,7 +22,7 @@ default-resources:
   slurm_account: "$SBATCH_ACCOUNT"
   slurm_partition: "$SBATCH_PARTITION"
   cpus_per_task: 1               # every rule is one process with one torch thread (`threads: 1`)
-  # evaluate and record: at most 18 s and 700 MB per job through the local SLURM (the smoke DAG's
+  # evaluate and record: at most 21 s and 700 MB per job through the local SLURM (the smoke DAG's
   # sacct, `workflow/slurm/local-cluster.sh smoke`), Snakemake's own start included; an
   # evaluation is the same 300 fixed tasks and network at every scale.
   runtime: 10                    # minutes
@@ -36,7 +36,7 @@ set-resources:
     runtime: 240
   # The report rules read every run's metrics: 0.11 s of CPU and 1.5 MB of arrays for a default
   # run's metrics.jsonl (measured), so at most ~70 s and ~1 GB for the paper's 120 runs of 5x the
-  # steps, on top of the smoke's at most 16 s and 650 MB.
+  # steps, on top of the smoke's at most 21 s and 650 MB.
   tables: {runtime: 30, mem_mb: 4000}
   claims: {runtime: 30, mem_mb: 4000}
   figure: {runtime: 30, mem_mb: 4000}
