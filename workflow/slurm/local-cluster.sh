@@ -204,9 +204,13 @@ purge() {
     # shellcheck disable=SC2086  # one word per package
     DEBIAN_FRONTEND=noninteractive apt-get purge -y -q $packages > /dev/null
     DEBIAN_FRONTEND=noninteractive apt-get autoremove -y -q --purge > /dev/null
-    # The package's purge keeps the system database it made on install; up installed it, so no
-    # MariaDB was here before.
-    if grep -qx mariadb-server "$INSTALLED"; then rm -rf /var/lib/mysql; fi
+    # MariaDB's purge keeps the system database, its runtime folder and debian.cnf that its
+    # install made; up installed it, so no MariaDB was here before. /etc/mysql goes only if no
+    # package left on the machine owns it.
+    if grep -qx mariadb-server "$INSTALLED"; then
+        rm -rf /var/lib/mysql /run/mysqld
+        dpkg -S /etc/mysql > /dev/null 2>&1 || rm -rf /etc/mysql
+    fi
     rm -f "$INSTALLED"
     say "purge: removed" $packages
 }
