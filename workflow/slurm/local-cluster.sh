@@ -11,9 +11,10 @@
 #     workflow/slurm/local-cluster.sh purge    # down, then remove the Debian packages `up` installed
 #
 # One node with this machine's cores and memory (as `slurmd -C` measures them), one partition
-# (`local`), one account (`clars`). Accounting is on (slurmdbd on a private MariaDB): most sites
-# have it, the plugin's default status query (sacct) needs it, and it lets `smoke` check from
-# SLURM itself which jobs ran. Jobs run at the nice value of whoever submits them
+# (`local`), one account (`clars`). Accounting is on (slurmdbd on a private MariaDB), as at most
+# sites: the pre-flight checks the account against it, `smoke` checks from SLURM's own records
+# which jobs ran, and the plugin's sacct status query can be tried here (the slurm profile uses
+# squeue, and says why). Jobs run at the nice value of whoever submits them
 # (PropagatePrioProcess), so `nice -n 19 workflow/slurm/local-cluster.sh smoke` keeps a busy
 # machine's other work first.
 set -euo pipefail
