@@ -234,8 +234,10 @@ smoke() {
     # controller; this one is ours, and the smoke's jobs take seconds.
     local fast=(--slurm-init-seconds-before-status-checks 10)
     local expected start t0
-    # The DAG's jobs less the target rule `all`, which Snakemake runs itself (it has no command).
-    expected=$("$PYTHON" -m snakemake -n "${args[@]}" 2>&1 | awk '$1 == "total" {t = $2} $1 == "all" {a = $2} END {print t - a}')
+    # The DAG's jobs less those Snakemake runs itself: the target rule `all` (it has no command)
+    # and the local rule `run_config` (it writes one small file per configuration).
+    expected=$("$PYTHON" -m snakemake -n "${args[@]}" 2>&1 \
+        | awk '$1 == "total" {t = $2} $1 == "all" {a = $2} $1 == "run_config" {r = $2} END {print t - a - r}')
     [[ $expected =~ ^[0-9]+$ ]] || die "smoke: the dry run found no jobs"
     start=$(date +%Y-%m-%dT%H:%M:%S)
     t0=$SECONDS
