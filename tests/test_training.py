@@ -188,8 +188,9 @@ def test_dqn_learns_a_small_blank_map(small_maps, tmp_path):
 def test_ars_learns_no_worse_than_without_it_and_pays_nothing_for_living(small_maps, tmp_path):
     """The failure this guards against: a learned r_η that saturates at the greedy action makes
     every step pay more than λ3, so wandering to the time limit beats the goal. Judged on the
-    greedy evaluations of the run's second half, steadier than the last one alone."""
-    cfg = small_config(small_maps, "total_steps=4000", "ars_weight=0.5")
+    greedy evaluations of the run's second half, steadier than the last one alone. At 10x the
+    default α_η, so that r_η moves far within this short run."""
+    cfg = small_config(small_maps, "total_steps=4000", "ars_weight=0.5", "ars_learning_rate=0.0001")
 
     def late(run):
         lines = [json.loads(line) for line in (run / METRICS).open()]

@@ -42,7 +42,7 @@ train_map: fishbone        # paper section 4: the baselines (and the last curric
 
 # ---- ARS, adaptive reward shaping (sections 3.1, 3.2; ExploRS, Devidze et al. 2022) ----
 ars_weight: 0.1            # paper section 4.1: w ∈ {0.1, 0.3, 0.5} studied; ours: 0.1 as the default
-ars_learning_rate: 0.0001  # ours: α_η, below the Q-network's so the shaping moves slower than the policy
+ars_learning_rate: 0.00001  # ours: α_η; at 1e-4, (13) drove r_η to ±1 per action in every state and held greedy success on blank below 0.9 (results/benchmarks/learning.md item 10); at 1e-5 r_η stays unsaturated and ARS-DQN learns blank as PER alone does
 critic_learning_rate: 0.0005  # ours: same as the Q-network
 ars_update_every: 8        # ours: N_r as Q gradient steps per η (and critic) step; section 3.4 updates η less often than Q
 ars_window: 4096           # ref: ExploRS updates η on recent on-policy data; ours: (13) and (16) sample the last 4096 stored transitions

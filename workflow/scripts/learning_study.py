@@ -46,6 +46,8 @@ TOY_CONFIG = ("grid_size=5", "max_steps=20", "n_envs=8", "learning_starts=100", 
 ROOM_CONFIG = ("grid_size=8", "max_steps=40", "total_steps=16000", "train_frequency=2", "exploration_fraction=0.3",
                "final_eval_tasks=300", "eval_every=1000", "checkpoint_every=100000", f"train_map={ROOM}",
                f"curriculum_stages=[{ROOM}]")
+# α_η before item 10 of learning.md lowered it: the ARS runs made before then.
+OLD_ETA = "ars_learning_rate=0.0001"
 # The first 16x16 runs: the learner before the replay-ratio question.
 # Half-length 16x16 runs for CLARS-DQN's parts: ε still reaches its floor at 40000 steps (PER's β
 # anneals over the shorter run).
@@ -75,23 +77,25 @@ SETTINGS = [
     Setting("room_freq4_16k", "learning speed", "dqn", (*ROOM_CONFIG, "train_frequency=4")),
     Setting("room_batch32", "learning speed", "dqn", (*ROOM_CONFIG, "batch_size=32", "total_steps=32000")),
     Setting("room_freq8", "learning speed", "dqn", (*ROOM_CONFIG, "train_frequency=8", "total_steps=64000")),
-    Setting("room_ars_per", "CLARS-DQN's parts", "clars_dqn", ROOM_CONFIG, ("--no-cl",)),
+    Setting("room_ars_per", "CLARS-DQN's parts", "clars_dqn", (*ROOM_CONFIG, OLD_ETA), ("--no-cl",)),
     Setting("room_per", "CLARS-DQN's parts", "clars_dqn", ROOM_CONFIG, ("--no-cl", "--no-ars")),
-    Setting("room_ars", "CLARS-DQN's parts", "clars_dqn", ROOM_CONFIG, ("--no-cl", "--no-per")),
+    Setting("room_ars", "CLARS-DQN's parts", "clars_dqn", (*ROOM_CONFIG, OLD_ETA), ("--no-cl", "--no-per")),
     Setting("room_double", "learning speed", "dqn", (*ROOM_CONFIG, "double_dqn=true")),
     Setting("room_target250", "learning speed", "dqn", (*ROOM_CONFIG, "target_update_steps=250")),
     Setting("blank_first", "the learner at 60000 steps (probe)", "dqn", (*FIRST_16, "train_map=blank"), seeds=(0,)),
     Setting("fishbone_first", "the learner at 60000 steps (probe)", "dqn", FIRST_16, seeds=(0,)),
     Setting("blank_default", "the default learner on blank", "dqn", ("train_map=blank",)),
-    Setting("blank_ars", "CLARS-DQN's parts on 16x16 blank", "clars_dqn", ("train_map=blank",), ("--no-cl", "--no-per"),
+    Setting("blank_ars", "CLARS-DQN's parts on 16x16 blank", "clars_dqn", ("train_map=blank", OLD_ETA),
+            ("--no-cl", "--no-per"),
             seeds=(0,)),
     Setting("blank_per", "CLARS-DQN's parts on 16x16 blank", "clars_dqn", ("train_map=blank",), ("--no-cl", "--no-ars"),
             seeds=(0,)),
     Setting("blank_per_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("--no-cl", "--no-ars")),
-    Setting("blank_ars_per_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("--no-cl",)),
+    Setting("blank_ars_per_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA), ("--no-cl",)),
     # ARS's machinery running (r_η and V learn) but its reward weighted 0: separates the shaping's
     # effect from the code path's.
-    Setting("blank_ars_w0_per_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_weight=0"), ("--no-cl",)),
+    Setting("blank_ars_w0_per_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA, "ars_weight=0"),
+            ("--no-cl",), seeds=(0, 1)),
     # α_η, the step size of (13): at 1e-4 r_η ends at ±1 per action in every state (learning.md item 10).
     Setting("blank_ars_per_eta1e-5_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_learning_rate=0.00001"),
             ("--no-cl",)),

@@ -25,7 +25,7 @@ eval_every: 4000
 eval_tasks: 100
 train_map: fishbone
 ars_weight: 0.1
-ars_learning_rate: 0.0001
+ars_learning_rate: 1.0e-05
 critic_learning_rate: 0.0005
 ars_update_every: 8
 ars_window: 4096
