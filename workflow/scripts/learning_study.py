@@ -293,9 +293,12 @@ def figure(runs: dict[str, list[dict]], path: Path):
     maps = sorted({run["final_eval"]["map"] for group in runs.values() for run in group},
                   key=lambda m: list(MAP_TITLES).index(m) if m in MAP_TITLES else len(MAP_TITLES))
     fig, axes = plt.subplots(2, len(maps), figsize=(5.5 * len(maps), 8.5), squeeze=False)
-    for i, (name, group) in enumerate(runs.items()):
+    drawn = [0] * len(maps)  # settings drawn per panel so far: colours repeat across panels, not within one
+    for name, group in runs.items():
         col = maps.index(group[0]["final_eval"]["map"])
-        color = f"C{i % 10}"
+        k = drawn[col]
+        color = plt.get_cmap("tab20")((2 * k) % 20 + (k // 10) % 2)  # ten dark hues, then their light shades
+        drawn[col] += 1
         for row, x_key in ((0, "env_steps"), (1, "train_seconds")):
             ax = axes[row, col]
             curves = [(np.array(r["curve"][x_key], float), np.array(r["curve"]["greedy_success_rate"])) for r in group]
