@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 import yaml
 from matplotlib.colors import to_hex
 
@@ -667,3 +668,33 @@ def test_a_config_failing_the_schema_stops_before_any_job(tmp_path):
     assert out.returncode != 0
     assert "total_steps" in out.stderr and "less than the minimum of 1" in out.stderr
     assert not any(tmp_path.iterdir())
+
+
+# ---- the learning study's reading of a learned r_η -------------------------------------------------
+
+
+def test_shaping_at_the_end_reads_a_per_action_preference_from_the_model(tmp_path):
+    import learning_study
+    from safetensors import safe_open
+
+    from clars import clars_dqn
+    from clars.common import safetensors_bytes
+    from clars.config import load_config
+
+    cfg = load_config(overrides=["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8",
+                                 "final_eval_tasks=10", "eval_tasks=10", "checkpoint_every=1000", "train_map=blank"])
+    run = tmp_path / "ars"
+    clars_dqn.train(cfg, 0, run, switches=clars_dqn.Switches(cl=False))
+    model = run / "model.safetensors"
+    with safe_open(str(model), framework="pt") as f:
+        metadata, tensors = f.metadata(), {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118
+    # r_η(s, ·) = tanh(5, -5, 0, 0) in every state: a saturated preference for "up" against "down"
+    tensors["r_eta.head.2.weight"].zero_()
+    tensors["r_eta.head.2.bias"].copy_(torch.tensor([5.0, -5.0, 0.0, 0.0]))
+    model.write_bytes(safetensors_bytes(tensors, metadata))
+    shaping = learning_study.shaping_at_the_end(run, "blank", n_states=200)
+    assert shaping["r_eta_mean_per_action"] == [1.0, -1.0, 0.0, 0.0]
+    assert shaping["r_eta_positive_per_action"] == [1.0, 0.0, 0.0, 0.0] and shaping["r_eta_saturated"] == 0.5
+    # the other actions' w·|r_in| is w·|r_η(b) − Σ π_ε r_η| > 0, and at most 2w
+    assert 0 < shaping["median_abs_w_r_in_other_actions"] <= 2 * cfg["ars_weight"]
+    assert 0 <= shaping["share_where_w_r_in_exceeds_the_gap"] <= 1
