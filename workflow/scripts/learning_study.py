@@ -48,10 +48,10 @@ ROOM_CONFIG = ("grid_size=8", "max_steps=40", "total_steps=16000", "train_freque
                f"curriculum_stages=[{ROOM}]")
 # α_η before item 10 of learning.md lowered it: the ARS runs made before then.
 OLD_ETA = "ars_learning_rate=0.0001"
-# The first 16x16 runs: the learner before the replay-ratio question.
 # Half-length 16x16 runs for CLARS-DQN's parts: ε still reaches its floor at 40000 steps (PER's β
 # anneals over the shorter run).
 HALF_16 = ("total_steps=100000", "exploration_fraction=0.4", "train_map=blank")
+# The first 16x16 runs: the learner before the replay-ratio question.
 FIRST_16 = ("total_steps=60000", "train_frequency=2", "exploration_fraction=0.3", "checkpoint_every=10000",
             "eval_every=2000")
 
@@ -151,7 +151,7 @@ def train(names: list[str], jobs: int, seeds: list[int] | None = None):
 
 def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
     """What a finished ARS run's r_η does on ``n_states`` random states of its map: the mean and the
-    share of positive values per action (a state-independent r_η has ±1 and 0 or 1 there), the
+    share of positive values per action (0 or 1 for each action when its sign is the same in every state), the
     share saturated (|r_η| > 0.9), and w·r_in at the actions ε-greedy does not prefer against the
     Q-network's action gap (largest minus second largest Q)."""
     import torch
