@@ -151,9 +151,9 @@ def train(names: list[str], jobs: int, seeds: list[int] | None = None):
 
 def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
     """What a finished ARS run's r_η does on ``n_states`` random states of its map: the mean and the
-    share of positive values per action (0 or 1 for each action when its sign is the same in every state), the
-    share saturated (|r_η| > 0.9), and w·r_in at the actions ε-greedy does not prefer against the
-    Q-network's action gap (largest minus second largest Q)."""
+    share of positive values per action (0 or 1 for an action whose sign is the same in every
+    state), the share saturated (|r_η| > 0.9), and w·r_in at the actions ε-greedy does not prefer
+    against the Q-network's action gap (largest minus second largest Q)."""
     import torch
 
     from clars.clars_dqn import behaviour_centred
