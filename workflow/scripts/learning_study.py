@@ -22,14 +22,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from pipeline import PIPELINE_KEYS
+from pipeline import Run, training_config
 
 from clars.config import load_config
 from clars.io import atomic_write
-from clars.methods import keys_not_read
-
-# Keys that change what a run learns (the device does not, nor do the pipeline's own keys).
-TRAINING_KEYS = set(load_config()) - {"device", *PIPELINE_KEYS}
 
 RUNS = Path("build/study")
 OUT = Path("results/benchmarks")
@@ -62,8 +58,13 @@ class Setting:
     question: str  # which choice this run is evidence for
     method: str
     sets: tuple[str, ...] = ()
-    flags: tuple[str, ...] = ()
+    off: tuple[str, ...] = ()  # the parts of CLARS-DQN switched off
     seeds: tuple[int, ...] = (0, 1, 2)
+
+    @property
+    def run(self) -> Run:
+        """The setting as the pipeline describes a configuration (its `--no-PART` flags, the keys it reads)."""
+        return Run(self.name, self.method, frozenset(self.off))
 
 
 SETTINGS = [
@@ -77,30 +78,30 @@ SETTINGS = [
     Setting("room_freq4_16k", "learning speed", "dqn", (*ROOM_CONFIG, "train_frequency=4")),
     Setting("room_batch32", "learning speed", "dqn", (*ROOM_CONFIG, "batch_size=32", "total_steps=32000")),
     Setting("room_freq8", "learning speed", "dqn", (*ROOM_CONFIG, "train_frequency=8", "total_steps=64000")),
-    Setting("room_ars_per", "CLARS-DQN's parts", "clars_dqn", (*ROOM_CONFIG, OLD_ETA), ("--no-cl",)),
-    Setting("room_per", "CLARS-DQN's parts", "clars_dqn", ROOM_CONFIG, ("--no-cl", "--no-ars")),
-    Setting("room_ars", "CLARS-DQN's parts", "clars_dqn", (*ROOM_CONFIG, OLD_ETA), ("--no-cl", "--no-per")),
+    Setting("room_ars_per", "CLARS-DQN's parts", "clars_dqn", (*ROOM_CONFIG, OLD_ETA), ("cl",)),
+    Setting("room_per", "CLARS-DQN's parts", "clars_dqn", ROOM_CONFIG, ("cl", "ars")),
+    Setting("room_ars", "CLARS-DQN's parts", "clars_dqn", (*ROOM_CONFIG, OLD_ETA), ("cl", "per")),
     Setting("room_double", "learning speed", "dqn", (*ROOM_CONFIG, "double_dqn=true")),
     Setting("room_target250", "learning speed", "dqn", (*ROOM_CONFIG, "target_update_steps=250")),
     Setting("blank_first", "the learner at 60000 steps (probe)", "dqn", (*FIRST_16, "train_map=blank"), seeds=(0,)),
     Setting("fishbone_first", "the learner at 60000 steps (probe)", "dqn", FIRST_16, seeds=(0,)),
     Setting("blank_default", "the default learner on blank", "dqn", ("train_map=blank",)),
     Setting("blank_ars", "CLARS-DQN's parts on 16x16 blank", "clars_dqn", ("train_map=blank", OLD_ETA),
-            ("--no-cl", "--no-per"),
+            ("cl", "per"),
             seeds=(0,)),
-    Setting("blank_per", "CLARS-DQN's parts on 16x16 blank", "clars_dqn", ("train_map=blank",), ("--no-cl", "--no-ars"),
+    Setting("blank_per", "CLARS-DQN's parts on 16x16 blank", "clars_dqn", ("train_map=blank",), ("cl", "ars"),
             seeds=(0,)),
-    Setting("blank_per_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("--no-cl", "--no-ars")),
-    Setting("blank_ars_per_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA), ("--no-cl",)),
+    Setting("blank_per_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("cl", "ars")),
+    Setting("blank_ars_per_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA), ("cl",)),
     # ARS's machinery running (r_η and V learn) but its reward weighted 0: separates the shaping's
     # effect from the code path's.
     Setting("blank_ars_w0_per_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA, "ars_weight=0"),
-            ("--no-cl",), seeds=(0, 1)),
+            ("cl",), seeds=(0, 1)),
     # α_η, the step size of (13): at 1e-4 r_η ends at ±1 per action in every state (learning.md item 10).
     Setting("blank_ars_per_eta1e-5_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_learning_rate=0.00001"),
-            ("--no-cl",)),
+            ("cl",)),
     Setting("blank_ars_per_eta1e-6_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_learning_rate=0.000001"),
-            ("--no-cl",)),
+            ("cl",)),
 ]
 
 
@@ -125,7 +126,7 @@ def train_one(setting: Setting, seed: int) -> str:
     if (out / "summary.json").exists():
         return f"{out}: done"
     out.parent.mkdir(parents=True, exist_ok=True)
-    command = ["clars", "train", setting.method, *setting.flags, "--seed", str(seed), "--out", str(out),
+    command = ["clars", "train", setting.method, *setting.run.flags, "--seed", str(seed), "--out", str(out),
                "--resume", "--threads", "1", *[arg for s in setting.sets for arg in ("--set", s)]]
     with open(out.parent / f"seed{seed}.log", "w") as log:
         code = subprocess.call(command, stdout=log, stderr=subprocess.STDOUT)
@@ -195,8 +196,7 @@ def collect(out: Path):
                 continue
             summary = json.loads((run / "summary.json").read_text())
             expected = load_config(overrides=list(setting.sets))
-            off = [flag.removeprefix("--no-") for flag in setting.flags]
-            read = TRAINING_KEYS - keys_not_read(setting.method, off)
+            read = set(training_config(expected, setting.run)) - {"device"}  # the device changes no result
             changed = sorted(k for k in expected if k in read and summary["config"].get(k) != expected[k])
             if changed:
                 sys.exit(f"{run}: trained with {changed[0]} = {summary['config'].get(changed[0])!r}, "
@@ -204,7 +204,7 @@ def collect(out: Path):
             points = [(r["env_steps"], r["wall"]["total"], r["greedy_success_rate"])
                       for r in map(json.loads, (run / "metrics.jsonl").open()) if "greedy_success_rate" in r]
             record = {"setting": setting.name, "question": setting.question, "method": setting.method,
-                      "flags": list(setting.flags), "sets": list(setting.sets), "seed": seed,
+                      "flags": list(setting.run.flags), "sets": list(setting.sets), "seed": seed,
                       **{k: summary[k] for k in ("env_steps", "episodes", "gradient_steps", "wall", "final_eval")},
                       **{k: summary["config"][k] for k in ("train_frequency", "learning_starts", "batch_size")},
                       "curve": {"env_steps": [p[0] for p in points], "train_seconds": [p[1] for p in points],
