@@ -6,6 +6,7 @@ The input is the label matrix (EMPTY/OBSTACLE/AGENT/GOAL codes); the network tur
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
@@ -55,6 +56,15 @@ def build_labels(obstacles: torch.Tensor, map_id: torch.Tensor, agent: torch.Ten
     labels[rows, goal[:, 0].long(), goal[:, 1].long()] = GOAL
     labels[rows, agent[:, 0].long(), agent[:, 1].long()] = AGENT
     return labels
+
+
+def labels_on_map(blocked: np.ndarray, agent: np.ndarray, goal: np.ndarray) -> torch.Tensor:
+    """Label matrices (B, H, W) for states on one map, from NumPy: ``blocked`` (H, W), ``agent``
+    (B, 2) cells and ``goal`` (B, 2) or one (2,) cell for all."""
+    agent = torch.tensor(np.asarray(agent))  # copies: the caller's arrays may be read-only views
+    goal = torch.tensor(np.asarray(goal)).expand(agent.shape)
+    return build_labels(torch.tensor(np.asarray(blocked, np.int8)[None]), torch.zeros(len(agent), dtype=torch.long),
+                        agent, goal)
 
 
 def parameter_bytes(module: nn.Module) -> int:

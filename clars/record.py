@@ -36,7 +36,7 @@ from clars.errors import ClarsError
 from clars.evaluate import load_eval_map, load_intrinsic, load_policy, random_tasks, run_greedy
 from clars.io import atomic_path
 from clars.mapfile import read_tasks, tasks_path
-from clars.nets import build_labels
+from clars.nets import labels_on_map
 
 APPLICATION_ID = "clars"
 # One colour per action, the same in the Q and r_in plots (matplotlib's tab10 blue, orange, green, red).
@@ -74,10 +74,7 @@ def _step_rewards(blocked, path: np.ndarray, goal, actions: np.ndarray, rewards)
 
 def _intrinsic(r_eta, blocked, path: np.ndarray, goal) -> np.ndarray:
     """r_η(s_t, ·) at every state the agent acted from, (T, 4)."""
-    n = len(path) - 1
-    labels = build_labels(torch.from_numpy(blocked.astype(np.int8)[None]), torch.zeros(n, dtype=torch.long),
-                          torch.from_numpy(path[:-1].astype(np.int16)),
-                          torch.from_numpy(np.broadcast_to(goal, (n, 2)).astype(np.int16)))
+    labels = labels_on_map(blocked, path[:-1], goal)
     with torch.inference_mode():
         return r_eta(labels).numpy()
 

@@ -19,7 +19,7 @@ from clars.env import OneHotPlanes
 from clars.errors import ClarsError
 from clars.evaluate import run_greedy
 from clars.mapfile import load_map, map_path, read_tasks, tasks_path
-from clars.nets import GridCNN, build_labels
+from clars.nets import GridCNN, labels_on_map
 
 PINNED = [REPO_ROOT / "results" / "benchmarks" / name for name in ("bench.json", "bench.md", "peer.json", "peer.md")]
 
@@ -195,8 +195,7 @@ def test_sb3_trains_our_network(peer):
     _, blocked = load_map("blank")
     env = peer.make_env(cfg, "blank")
     planes = np.stack([env.reset(options={"start": t[0:2], "goal": t[2:4]})[0] for t in tasks])
-    labels = build_labels(torch.from_numpy(blocked.astype(np.int8)[None]), torch.zeros(len(tasks), dtype=torch.long),
-                          torch.from_numpy(tasks[:, 0:2]), torch.from_numpy(tasks[:, 2:4]))
+    labels = labels_on_map(blocked, tasks[:, 0:2], tasks[:, 2:4])
     with torch.no_grad():
         assert torch.allclose(model.q_net(torch.from_numpy(planes).float()), net(labels), atol=1e-6)
 

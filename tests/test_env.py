@@ -12,8 +12,8 @@ from gymnasium.utils.env_checker import check_env
 import clars  # noqa: F401 - registers clars/GridPath-v0
 from clars.env import AGENT, GOAL, OBSTACLE, GridPathEnv, Rewards, TaskError, TaskSampler, VecGridPath
 from clars.layouts import DEFAULT_SIZE, LAYOUTS
-from clars.mapfile import MAPS_DIR
-from clars.nets import build_labels
+from clars.mapfile import MAPS_DIR, load_map
+from clars.nets import build_labels, labels_on_map
 
 
 @pytest.mark.parametrize("layout", list(LAYOUTS))
@@ -164,3 +164,14 @@ def test_batched_env_matches_single_envs_step_for_step():
             labels = build_labels(torch.from_numpy(vec.blocked.astype(np.int8)[None]), torch.zeros(n, dtype=torch.long),
                                   torch.from_numpy(vec.agent), torch.from_numpy(vec.goal))  # what the learner sees
             assert np.array_equal(env._obs(), labels[i].numpy())
+
+
+def test_labels_on_one_map_are_the_learners_labels_with_a_shared_goal_broadcast():
+    _, blocked = load_map("fishbone")
+    agents, goals = TaskSampler(blocked).sample(np.random.default_rng(0), 50)
+    learner = build_labels(torch.from_numpy(blocked.astype(np.int8)[None]), torch.zeros(50, dtype=torch.long),
+                           torch.from_numpy(agents), torch.from_numpy(goals))
+    assert torch.equal(labels_on_map(blocked, agents, goals), learner)
+    one_goal = labels_on_map(blocked, agents, goals[0])
+    assert torch.equal(one_goal, labels_on_map(blocked, agents, np.tile(goals[0], (50, 1))))
+    assert (one_goal == GOAL).sum() == (agents != goals[0]).any(1).sum()  # the agent's code covers a goal it stands on

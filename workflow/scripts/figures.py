@@ -283,13 +283,11 @@ def intrinsic_grid(r_eta, blocked: np.ndarray, goal) -> np.ndarray:
     nan on obstacles and the goal."""
     import torch
 
-    from clars.nets import build_labels
+    from clars.nets import labels_on_map
 
     free = np.argwhere(~blocked)
     free = free[~np.all(free == np.asarray(goal), axis=1)]
-    n = len(free)
-    labels = build_labels(torch.from_numpy(blocked.astype(np.int8))[None], torch.zeros(n, dtype=torch.long),
-                          torch.from_numpy(free), torch.from_numpy(np.tile(np.asarray(goal), (n, 1))))
+    labels = labels_on_map(blocked, free, goal)
     with torch.inference_mode():
         values = r_eta(labels).numpy()
     grid = np.full((4, *blocked.shape), np.nan)

@@ -161,15 +161,14 @@ def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
     from clars.env import TaskSampler
     from clars.evaluate import load_intrinsic, load_policy
     from clars.mapfile import load_map
-    from clars.nets import build_labels
+    from clars.nets import labels_on_map
 
     q_net, summary = load_policy(run)
     r_eta = load_intrinsic(run)
     cfg = summary["config"]
     _, blocked = load_map(map_name)
     agents, goals = TaskSampler(blocked).sample(np.random.default_rng(0), n_states)
-    labels = build_labels(torch.from_numpy(blocked[None].astype(np.int8)), torch.zeros(n_states, dtype=torch.long),
-                          torch.from_numpy(agents), torch.from_numpy(goals))
+    labels = labels_on_map(blocked, agents, goals)
     with torch.no_grad():
         q_values, r_values = q_net(labels), r_eta(labels)
         r_in = torch.stack([behaviour_centred(r_values, q_values, torch.full((n_states,), a), cfg["epsilon_end"])
