@@ -36,8 +36,9 @@ What (13) learns here (results/benchmarks/learning.md, item 10): its objective i
 and r_η's output layer starts at zero on features that barely differ between states, so it first
 learns one value per action, the same in every state, and Adam's steps (which do not shrink with the
 gradient) drive those to tanh's bounds, where the gradient to the rest of the network vanishes. At
-α_η = 1e-4 that happened within 100000 steps even at w = 0, and at w = 0.1 the ±0.2 it adds to the
-other actions' rewards (several times Q's action gaps) held greedy success on blank near 0.8. The
+α_η = 1e-4 that happened within 100000 steps on two of three seeds (and on one of two at w = 0),
+and at w = 0.1 the ±0.2 it then adds to the other actions' rewards (several times Q's action
+gaps) held those two seeds' greedy success on blank at 0.85 and 0.52. The
 default α_η is therefore small enough that r_η stays far from its bounds over a run; it then also
 stays small, so ARS changes little: a state-dependent r_η is what (13) is meant to give, and did
 not here.

@@ -1,5 +1,5 @@
-"""What every training loop shares: seeding, the ε schedule, acting in the batched environment,
-episodes, timers, the metrics log, checkpoints and the saved model.
+"""What every training loop shares: seeding, acting in the batched environment, episodes and their
+n-step transitions, timers, the metrics log, checkpoints and the saved model.
 
 The method files (``dqn.py``, ``clars_dqn.py``, ...) import these so that each of them shows only
 its own idea.

@@ -1,7 +1,7 @@
 """The three-stage curriculum of section 3.3 (Algorithm 1, lines 6-12).
 
 Training starts on the first stage's map; every ``eval_every`` environment steps the greedy policy is
-evaluated on ``n_tasks`` random tasks of the current map, and a success rate of at least
+evaluated on ``curriculum_eval_tasks`` random tasks of the current map, and a success rate of at least
 ``threshold`` moves training on to the next map. The last stage is kept to the end.
 """
 

@@ -1,6 +1,6 @@
 """Exact shortest paths on a grid map: breadth-first search with 4-connected moves.
 
-The oracle gives the optimal path length of every evaluation task (the yardstick for APL) and
+The oracle gives the optimal path length of every evaluation task (the yardstick of SPL) and
 checks that a map's free space is one connected region. A map is a bool array ``blocked`` of
 shape (H, W), True for an obstacle; a cell is a ``(row, col)`` pair, row 0 at the top.
 

@@ -22,7 +22,7 @@ buffer_size: 50000         # ours: the last quarter of a run
 # The clock is the environment step (clars/learner.py says why); Algorithm 1's N_π and N_Q become
 # one gradient step per train_frequency environment steps (results/benchmarks/learning.md).
 learning_starts: 1000      # ours: environment steps before the first gradient step
-train_frequency: 4         # ours: environment steps per gradient step (N_π, N_Q of Algorithm 1 as a replay ratio); 4 learned as fast per step as 2 at half the cost (learning.md)
+train_frequency: 4         # ours: environment steps per gradient step (N_π, N_Q of Algorithm 1 as a replay ratio); 4 reached greedy SR 0.9 in fewer updates than 2, and updates are what costs (learning.md item 4)
 target_update_steps: 100   # ours: gradient steps between hard target copies; CleanRL's 500 are env steps at train_frequency 10, i.e. 50 gradient steps
 n_step: 1                  # ours: 1-step targets; 3-step targets learned worse (results/benchmarks/learning.md)
 double_dqn: false          # ours: Double DQN's target (van Hasselt et al. 2016) is an option, off: not measured to help (learning.md)
@@ -30,7 +30,7 @@ epsilon_start: 1.0         # ref: CleanRL dqn.py
 epsilon_end: 0.05          # ref: CleanRL dqn.py
 exploration_fraction: 0.2  # ref: CleanRL's exploration_fraction (0.5 in dqn.py, 0.1 in dqn_atari.py); ours 0.2: ε reaches 0.05 at 40000 steps
 max_grad_norm: 10.0        # ours: gradient clipping keeps early updates on ±1 rewards stable
-device: cpu                # ours: cpu, cuda or auto; `clars train --device` sets it (the paper profile may use cuda)
+device: cpu                # ours: cpu, cuda or auto; `clars train --device` sets it (the paper profile sets auto)
 checkpoint_every: 20000    # ours: environment steps between resumable checkpoints (a killed job loses ~2 minutes)
 final_eval_tasks: 300      # ours: the fixed training-map task set size at the end of a run (maps/<map>.tasks.csv)
 eval_every: 4000           # ours: environment steps between greedy evaluations on the training map, for the learning curves
@@ -42,7 +42,7 @@ train_map: fishbone        # paper section 4: the baselines (and the last curric
 
 # ---- ARS, adaptive reward shaping (sections 3.1, 3.2; ExploRS, Devidze et al. 2022) ----
 ars_weight: 0.1            # paper section 4.1: w ∈ {0.1, 0.3, 0.5} studied; ours: 0.1 as the default
-ars_learning_rate: 0.00001  # ours: α_η; at 1e-4, (13) drove r_η to ±1 per action in every state and held greedy success on blank below 0.9 (results/benchmarks/learning.md item 10); at 1e-5 r_η stays unsaturated and ARS-DQN learns blank as PER alone does
+ars_learning_rate: 0.00001  # ours: α_η; at 1e-4, (13) drove r_η to ±1 per action in every state on 2 of 3 seeds, which then ended at 0.85 and 0.52 greedy success on blank against ≥ 0.96 for PER alone (results/benchmarks/learning.md item 10); at 1e-5 r_η stays unsaturated and ARS-DQN learns blank as PER alone does
 critic_learning_rate: 0.0005  # ours: same as the Q-network
 ars_update_every: 8        # ours: N_r as Q gradient steps per η (and critic) step; section 3.4 updates η less often than Q
 ars_window: 4096           # ref: ExploRS updates η on recent on-policy data; ours: (13) and (16) sample the last 4096 stored transitions
@@ -71,7 +71,7 @@ seeds: [0, 1, 2]                       # ours: 3 seeds per configuration (README
 sensitivity_weights: [0.1, 0.3, 0.5]   # paper section 4.1
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]
 rollout_episodes: 3                    # ours: episodes per rerun recording
-bootstrap_samples: 2000                # ours: resamples for the 95% bootstrap intervals
+bootstrap_samples: 2000                # unused since CLAIMS.md's intervals became t intervals (analysis.py); kept while the pinned run's checkpoints, whose config records it, resume
 smoothing_window: 100                  # ours: episodes in the moving average of the reward curves
 results_dir: results
 figures_dir: paper_figures

@@ -1,6 +1,6 @@
 """The learning study behind the shared learner's settings: each candidate trained side by side
-(same seeds, same budget) on the training layouts only (blank, rectangular, fishbone) or on a 5×5
-toy map for cheap probes, never on the five unseen layouts; greedy success rate against
+(same seeds, same budget) on the training layouts only (blank, rectangular, fishbone) or on empty
+5×5 and 8×8 rooms made for cheap probes, never on the five unseen layouts; greedy success rate against
 environment steps and against wall seconds.
 
     python workflow/scripts/learning_study.py train [SETTING ...] [--jobs 2]  # missing runs, into build/study/
@@ -70,6 +70,8 @@ class Setting:
 SETTINGS = [
     Setting("toy_n1", "n-step targets", "dqn", (*TOY_CONFIG, "n_step=1")),
     Setting("toy_n3", "n-step targets", "dqn", (*TOY_CONFIG, "n_step=3")),
+    # γ: toy_n1 is the same learner at the default γ = 0.95.
+    Setting("toy_gamma0.99", "the discount", "dqn", (*TOY_CONFIG, "n_step=1", "gamma=0.99")),
     Setting("room_base", "learning speed", "dqn", ROOM_CONFIG),
     Setting("room_lr1e-3", "learning speed", "dqn", (*ROOM_CONFIG, "learning_rate=0.001")),
     Setting("room_freq1", "learning speed", "dqn", (*ROOM_CONFIG, "train_frequency=1")),
