@@ -15,7 +15,7 @@ max_steps: 80              # ours: 5 × grid_size; longer than any optimal path 
 # ---- shared by every method (section 4: "the same network architecture and hyperparameters") ----
 total_steps: 200000        # ours: environment steps per run (episodes vary: a collision ends one); the learning study's curves still rose at 60000
 n_envs: 16                 # ours: copies of the map stepped together; acting is one forward pass for all of them
-gamma: 0.95                # ours: at 0.99 the action gaps (≈1−γ²) drown in approximation error: a 5×5 blank map reached SR 0.37 vs 0.95 at γ=0.95
+gamma: 0.95                # ours: at 0.99 the action gaps (≈1−γ²) drown in approximation error: on a 5×5 room greedy SR 0.14-0.25 vs 0.98-1.00 at γ=0.95 (learning.md item 11)
 learning_rate: 0.0005      # ours: Adam step size of the Q-network, fast enough for the short default budget
 batch_size: 64             # ref: CleanRL dqn.py uses 128; ours 64: a 128 batch cost 1.65x per update for no faster learning per update (learning.md)
 buffer_size: 50000         # ours: the last quarter of a run
