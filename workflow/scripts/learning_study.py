@@ -312,6 +312,7 @@ def figure(runs: dict[str, list[dict]], path: Path):
     for col, name in enumerate(maps):
         axes[0, col].set_title(f"trained and evaluated on {MAP_TITLES.get(name, name)}")
         axes[0, col].set_xlabel("environment steps (all copies)")
+        axes[0, col].xaxis.set_major_formatter(lambda v, _: f"{v / 1000:g}k" if v else "0")  # no run-together labels
         axes[1, col].set_xlabel("training wall seconds (one core of a shared 2-core machine)")
         for row in (0, 1):
             axes[row, col].set_ylabel("greedy success rate\n(fixed tasks of the map)")
