@@ -21,6 +21,7 @@ import safetensors.torch
 import torch
 from tqdm import tqdm
 
+from clars.config import PIPELINE_KEYS
 from clars.env import Rewards, VecGridPath
 from clars.errors import ClarsError
 from clars.io import atomic_path, atomic_write, write_json
@@ -341,7 +342,8 @@ class RunDir:
             self.lines = state.pop("metrics").splitlines(keepends=True)
         except Exception as err:  # any unreadable or foreign file is the same user-facing problem
             raise TrainingError(f"{self.checkpoint}: not a readable clars checkpoint ({type(err).__name__})") from None
-        changed = sorted(k for k in cfg.keys() | saved_cfg.keys() if cfg.get(k) != saved_cfg.get(k))
+        compared = (cfg.keys() | saved_cfg.keys()) - set(PIPELINE_KEYS)  # the workflow's keys change no run
+        changed = sorted(k for k in compared if cfg.get(k) != saved_cfg.get(k))
         if changed:
             key = changed[0]
             raise TrainingError(f"{self.checkpoint}: was made with {key} = {saved_cfg.get(key)!r}, this run has "

@@ -348,6 +348,14 @@ def test_a_checkpoint_made_under_another_config_is_refused(tmp_path, monkeypatch
         dqn.train(load_config(overrides=[*TINY, "total_steps=128"]), 0, tmp_path / "run", resume=True)
 
 
+def test_a_checkpoint_resumes_when_only_a_workflow_key_changed(tmp_path, monkeypatch):
+    """Adding a seed to the workflow's config must not strand the runs it interrupted."""
+    killed_after_first_checkpoint(dqn.train, load_config(overrides=TINY), tmp_path / "run", monkeypatch)
+    resumed = dqn.train(load_config(overrides=[*TINY, "seeds=[0, 1, 2, 3]", "eval_layouts=[leaf]"]), 0,
+                        tmp_path / "run", resume=True)
+    assert resumed["env_steps"] == load_config(overrides=TINY)["total_steps"]
+
+
 def test_the_saved_model_has_the_same_bytes_every_time():
     tensors = {"q.weight": torch.arange(6.0).view(2, 3), "q.bias": torch.ones(2)}
     metadata = {"method": "dqn", "grid_size": "16", "networks": "q"}

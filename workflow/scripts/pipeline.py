@@ -15,11 +15,8 @@ from pathlib import Path
 
 import yaml
 
+from clars.config import PIPELINE_KEYS
 from clars.methods import BASELINES, CLARS_PARTS, METHODS, keys_not_read  # noqa: F401  (BASELINES: for the scripts)
-
-# Config keys only the workflow reads; `clars train` ignores them, so changing one never retrains.
-PIPELINE_KEYS = ("seeds", "sensitivity_weights", "eval_layouts", "rollout_episodes", "bootstrap_samples",
-                 "smoothing_window", "results_dir", "figures_dir")
 
 LABELS = METHODS  # the paper's method names, in the order of its tables (clars.methods)
 ABLATION_LABELS = {"full": "CLARS-DQN", "no_ars": "CLARS-DQN w/o ARS", "no_per": "CLARS-DQN w/o PER",

@@ -15,8 +15,10 @@ from pathlib import Path
 
 from analysis import Results, ResultsError
 from claims import write_claims
-from pipeline import PIPELINE_KEYS, all_runs, keys_not_read, read_yaml, training_config
+from pipeline import all_runs, keys_not_read, read_yaml, training_config
 from tables import write_tables
+
+from clars.config import PIPELINE_KEYS
 
 MAX_DIFF_LINES = 40  # of each differing file's diff
 
