@@ -29,9 +29,9 @@ default-resources:
   mem_mb: 2000                   # the whole job: Snakemake's job-side process and the rule's command
 set-resources:
   train:
-    # The default profile's 200000-step runs took 1060-1265 s of CPU on one core, at most 400 MB
-    # RSS (results/benchmarks/train/*/*.tsv); the paper's runs are 5x the steps with the same
-    # replay buffer: ~1.5-1.8 h and the same memory. 240 min leaves 2.3x for slower cores; a job
+    # The default profile's 200000-step runs took 889-1413 s of CPU on one core (so far), at most
+    # 401 MB RSS (results/benchmarks/train/*/*.tsv); the paper's runs are 5x the steps with the same
+    # replay buffer: ~1.2-2.0 h and the same memory. 240 min leaves 2x for slower cores; a job
     # stopped at the limit resumes from its checkpoint in its retry. Memory: the default 2000 MB.
     runtime: 240
   # The report rules read every run's metrics: 0.11 s of CPU and 1.5 MB of arrays for a default
