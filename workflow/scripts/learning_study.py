@@ -198,7 +198,7 @@ def collect(out: Path):
             summary = json.loads((run / "summary.json").read_text())
             expected = load_config(overrides=list(setting.sets))
             read = set(training_config(expected, setting.run)) - {"device"}  # the device changes no result
-            changed = sorted(k for k in expected if k in read and summary["config"].get(k) != expected[k])
+            changed = sorted(k for k in read if summary["config"].get(k) != expected[k])
             if changed:
                 sys.exit(f"{run}: trained with {changed[0]} = {summary['config'].get(changed[0])!r}, "
                          f"setting {setting.name} gives {expected[changed[0]]!r} now; retrain it or fix the setting")
