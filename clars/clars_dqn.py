@@ -68,7 +68,7 @@ from clars.common import (
 )
 from clars.curriculum import Curriculum, greedy_success_rate
 from clars.learner import Clock, QLearner, adam, gradient_step
-from clars.methods import CLARS_PARTS
+from clars.methods import CLARS_PARTS, keys_not_read
 from clars.nets import GridCNN
 from clars.replay import PrioritizedReplayBuffer, UniformReplay
 from clars.summary import final_summary, progress_eval
@@ -81,9 +81,12 @@ class Switches:
     cl: bool = True
 
     @property
+    def off(self) -> tuple[str, ...]:
+        return tuple(part for part in CLARS_PARTS if not getattr(self, part))
+
+    @property
     def name(self) -> str:
-        off = [part for part in CLARS_PARTS if not getattr(self, part)]
-        return "clars_dqn" + "".join(f"_no_{part}" for part in off)
+        return "clars_dqn" + "".join(f"_no_{part}" for part in self.off)
 
 
 def meta_gradient_loss(r_eta, q_net, value: torch.Tensor, batch: dict, tau: float):
@@ -215,7 +218,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     curriculum = Curriculum(stages, cfg["curriculum_eval_every"], cfg["curriculum_threshold"], evaluate)
     collector = Collector(stages, cfg, rng, ars.acting, device)
     clock, timers, losses = Clock(cfg), Timers(), Latest(loss_q=None, loss_eta=None, loss_critic=None)
-    run = RunDir(out, resume)
+    run = RunDir(out, resume, keys_not_read("clars_dqn", switches.off))
     parts = {**learner.parts(), **ars.parts(), "buffer": buffer, "curriculum": curriculum, "collector": collector,
              "clock": clock, "timers": timers, "losses": losses}
     run.restore(parts, rng, cfg)

@@ -316,8 +316,9 @@ class RunDir:
     complete. A checkpoint carries the metrics lines written up to it, so resuming needs nothing
     else from the folder."""
 
-    def __init__(self, out: str | Path, resume: bool):
+    def __init__(self, out: str | Path, resume: bool, not_read: set[str] = frozenset()):
         self.out = Path(out)
+        self.not_read = set(not_read)  # config keys the run never reads: a checkpoint may differ in them
         self.partial = self.out / (METRICS + ".partial")
         if (self.out / SUMMARY).exists():
             raise TrainingError(f"{self.out}: already holds a finished run ({SUMMARY}); choose another --out")
@@ -342,12 +343,12 @@ class RunDir:
             self.lines = state.pop("metrics").splitlines(keepends=True)
         except Exception as err:  # any unreadable or foreign file is the same user-facing problem
             raise TrainingError(f"{self.checkpoint}: not a readable clars checkpoint ({type(err).__name__})") from None
-        compared = (cfg.keys() | saved_cfg.keys()) - set(PIPELINE_KEYS)  # the workflow's keys change no run
+        # Keys this run never reads (the workflow's, another method's, a switched-off part's) change nothing.
+        compared = (cfg.keys() | saved_cfg.keys()) - set(PIPELINE_KEYS) - self.not_read
         changed = sorted(k for k in compared if cfg.get(k) != saved_cfg.get(k))
         if changed:
-            key = changed[0]
-            raise TrainingError(f"{self.checkpoint}: was made with {key} = {saved_cfg.get(key)!r}, this run has "
-                                f"{cfg.get(key)!r}; delete it to start afresh")
+            made = ", ".join(f"{k} = {saved_cfg.get(k)!r} (this run: {cfg.get(k)!r})" for k in changed)
+            raise TrainingError(f"{self.checkpoint}: was made with {made}; delete it to start afresh")
         if len(self.lines) != state["clock"]["episode"]:
             raise TrainingError(f"{self.checkpoint}: holds {len(self.lines)} metrics lines "
                                 f"for episode {state['clock']['episode']}")

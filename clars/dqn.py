@@ -31,6 +31,7 @@ from clars.common import (
     training_device,
 )
 from clars.learner import Clock, QLearner
+from clars.methods import keys_not_read
 from clars.replay import ReplayBuffer
 from clars.summary import final_summary, progress_eval
 
@@ -72,7 +73,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
     buffer = ReplayBuffer(cfg["buffer_size"], rng.spawn(1)[0], ("discount",))
     collector = Collector(stages, cfg, rng, device=device)
     clock, timers, losses = Clock(cfg), Timers(), Latest(loss_q=None)
-    run = RunDir(out, resume)
+    run = RunDir(out, resume, keys_not_read(shaping.name))
     parts = {**learner.parts(), "buffer": buffer, "collector": collector, "shaping": shaping,
              "clock": clock, "timers": timers, "losses": losses}
     run.restore(parts, rng, cfg)

@@ -344,8 +344,9 @@ def test_a_checkpoint_of_another_method_is_one_clear_error(tmp_path, monkeypatch
 
 def test_a_checkpoint_made_under_another_config_is_refused(tmp_path, monkeypatch):
     killed_after_first_checkpoint(dqn.train, load_config(overrides=TINY), tmp_path / "run", monkeypatch)
-    with pytest.raises(TrainingError, match="was made with total_steps = 96, this run has 128"):
-        dqn.train(load_config(overrides=[*TINY, "total_steps=128"]), 0, tmp_path / "run", resume=True)
+    with pytest.raises(TrainingError, match=r"was made with gamma = 0.95 \(this run: 0.9\), total_steps = 96 "
+                                            r"\(this run: 128\); delete it"):  # every changed key at once
+        dqn.train(load_config(overrides=[*TINY, "total_steps=128", "gamma=0.9"]), 0, tmp_path / "run", resume=True)
 
 
 def test_a_checkpoint_resumes_when_only_a_workflow_key_changed(tmp_path, monkeypatch):
@@ -353,6 +354,17 @@ def test_a_checkpoint_resumes_when_only_a_workflow_key_changed(tmp_path, monkeyp
     killed_after_first_checkpoint(dqn.train, load_config(overrides=TINY), tmp_path / "run", monkeypatch)
     resumed = dqn.train(load_config(overrides=[*TINY, "seeds=[0, 1, 2, 3]", "eval_layouts=[leaf]"]), 0,
                         tmp_path / "run", resume=True)
+    assert resumed["env_steps"] == load_config(overrides=TINY)["total_steps"]
+
+
+@pytest.mark.parametrize("train, not_read", [
+    (dqn.train, ["ars_learning_rate=0.001", "iddqn_weight=0.9", "curriculum_threshold=0.5"]),
+    (functools.partial(clars_dqn.train, switches=Switches(ars=False)), ["ars_learning_rate=0.001", "tau_min=0.5"]),
+], ids=["dqn", "clars_dqn_no_ars"])
+def test_a_checkpoint_resumes_when_only_keys_the_run_never_reads_changed(tmp_path, monkeypatch, train, not_read):
+    """Tuning ARS after a baseline's checkpoint was written must not strand that run (it reads no ARS key)."""
+    killed_after_first_checkpoint(train, load_config(overrides=TINY), tmp_path / "run", monkeypatch)
+    resumed = train(load_config(overrides=[*TINY, *not_read]), 0, tmp_path / "run", resume=True)
     assert resumed["env_steps"] == load_config(overrides=TINY)["total_steps"]
 
 
