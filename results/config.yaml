@@ -1,0 +1,54 @@
+# The config this results folder was produced with (workflow/config.yaml after profile and
+# command-line overrides). Written by workflow/scripts/write_config.py; do not edit.
+grid_size: 16
+collision_penalty: 1.0
+goal_reward: 1.0
+step_penalty: 0.01
+max_steps: 80
+total_steps: 200000
+n_envs: 16
+gamma: 0.95
+learning_rate: 0.0005
+batch_size: 64
+buffer_size: 50000
+learning_starts: 1000
+train_frequency: 4
+target_update_steps: 100
+n_step: 1
+double_dqn: false
+epsilon_start: 1.0
+epsilon_end: 0.05
+exploration_fraction: 0.2
+max_grad_norm: 10.0
+device: cpu
+checkpoint_every: 20000
+final_eval_tasks: 300
+eval_every: 4000
+eval_tasks: 100
+train_map: fishbone
+ars_weight: 0.1
+ars_learning_rate: 1.0e-05
+critic_learning_rate: 0.0005
+ars_update_every: 8
+ars_window: 4096
+tau_min: 0.05
+per_alpha: 0.6
+per_beta_start: 0.4
+per_eps: 1.0e-05
+curriculum_stages: [blank, rectangular, fishbone]
+curriculum_eval_every: 2000
+curriculum_eval_tasks: 100
+curriculum_threshold: 0.8
+iddqn_weight: 0.1
+count_beta: 0.01
+eppe_weight: 0.1
+eppe_adapt_every: 50
+eppe_adapt_rate: 0.5
+seeds: [0, 1, 2]
+sensitivity_weights: [0.1, 0.3, 0.5]
+eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]
+rollout_episodes: 3
+bootstrap_samples: 2000
+smoothing_window: 100
+results_dir: results
+figures_dir: paper_figures
