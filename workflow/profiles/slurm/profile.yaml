@@ -29,7 +29,7 @@ default-resources:
   mem_mb: 2000                   # the whole job: Snakemake's job-side process and the rule's command
 set-resources:
   train:
-    # The default profile's 200000-step runs took 889-1413 s of CPU on one core (so far), at most
+    # The default profile's 200000-step runs took 867-1413 s of CPU on one core (36 runs), at most
     # 401 MB RSS (results/benchmarks/train/*/*.tsv); the paper's runs are 5x the steps with the same
     # replay buffer: ~1.2-2.0 h and the same memory. 240 min leaves 2x for slower cores; a job
     # stopped at the limit resumes from its checkpoint in its retry. Memory: the default 2000 MB.
