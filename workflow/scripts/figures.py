@@ -254,14 +254,15 @@ def fig_w_r_in(res: Results):
     cmap = plt.get_cmap("viridis")
     runs = [(f"w = {weight_tag(w)}", run, cmap(i / max(len(by_w) - 1, 1) * 0.85))
             for i, (w, run) in enumerate(by_w.items())]
-    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), layout="constrained")  # keeps (b)'s label off (a)
     window = res.config["smoothing_window"]
     plot_runs(axes[0], res, runs, "w_r_in")
     axes[0].set_ylabel(f"episode mean of w·r_in\n(moving average, {window} episodes)")
     axes[0].set_title("(a) signed", fontsize=9)
     plot_runs(axes[1], res, runs, "w_r_in", transform=np.abs)
     axes[1].set_ylabel(f"|episode mean of w·r_in|\n(moving average, {window} episodes)")
-    axes[1].set_title("(b) magnitude", fontsize=9)
+    axes[1].set_ylim(bottom=0)  # a magnitude is never negative: the t band below 0 is cut off
+    axes[1].set_title("(b) magnitude (band cut off at 0)", fontsize=9)
     for ax in axes:
         ax.legend(fontsize=7)
     fig.suptitle(f"Shaping term w·r_in of ARS-DQN over training ({_subtitle(res)})", fontsize=9)
