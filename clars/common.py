@@ -318,7 +318,9 @@ class RunDir:
 
     def __init__(self, out: str | Path, resume: bool, not_read: set[str] = frozenset()):
         self.out = Path(out)
-        self.not_read = set(not_read)  # config keys the run never reads: a checkpoint may differ in them
+        # Keys this run never reads (the workflow's, another method's, a switched-off part's): a
+        # checkpoint may differ in them, since they change nothing.
+        self.ignored = {*PIPELINE_KEYS, *not_read}
         self.partial = self.out / (METRICS + ".partial")
         if (self.out / SUMMARY).exists():
             raise TrainingError(f"{self.out}: already holds a finished run ({SUMMARY}); choose another --out")
@@ -343,8 +345,7 @@ class RunDir:
             self.lines = state.pop("metrics").splitlines(keepends=True)
         except Exception as err:  # any unreadable or foreign file is the same user-facing problem
             raise TrainingError(f"{self.checkpoint}: not a readable clars checkpoint ({type(err).__name__})") from None
-        # Keys this run never reads (the workflow's, another method's, a switched-off part's) change nothing.
-        compared = (cfg.keys() | saved_cfg.keys()) - set(PIPELINE_KEYS) - self.not_read
+        compared = (cfg.keys() | saved_cfg.keys()) - self.ignored
         changed = sorted(k for k in compared if cfg.get(k) != saved_cfg.get(k))
         if changed:
             made = ", ".join(f"{k} = {saved_cfg.get(k)!r} (this run: {cfg.get(k)!r})" for k in changed)
