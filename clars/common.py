@@ -21,7 +21,6 @@ import safetensors.torch
 import torch
 from tqdm import tqdm
 
-from clars.config import PIPELINE_KEYS
 from clars.env import Rewards, VecGridPath
 from clars.errors import ClarsError
 from clars.io import atomic_path, atomic_write, write_json
@@ -316,11 +315,11 @@ class RunDir:
     complete. A checkpoint carries the metrics lines written up to it, so resuming needs nothing
     else from the folder."""
 
-    def __init__(self, out: str | Path, resume: bool, not_read: set[str] = frozenset()):
+    def __init__(self, out: str | Path, resume: bool, not_read: set[str]):
         self.out = Path(out)
-        # Keys this run never reads (the workflow's, another method's, a switched-off part's): a
-        # checkpoint may differ in them, since they change nothing.
-        self.ignored = {*PIPELINE_KEYS, *not_read}
+        # Keys this run never reads (clars.methods.keys_not_read): a checkpoint may differ in them,
+        # since they change nothing.
+        self.ignored = set(not_read)
         self.partial = self.out / (METRICS + ".partial")
         if (self.out / SUMMARY).exists():
             raise TrainingError(f"{self.out}: already holds a finished run ({SUMMARY}); choose another --out")

@@ -18,12 +18,6 @@ WORKFLOW_DIR = _PACKAGED if _PACKAGED.is_dir() else REPO_ROOT / "workflow"
 DEFAULT_CONFIG = WORKFLOW_DIR / "config.yaml"
 SCHEMA = WORKFLOW_DIR / "schemas" / "config.schema.yaml"
 
-# Keys only the workflow reads (its seeds, layouts, report settings): `clars train` ignores them, so
-# changing one neither retrains a run nor stops a checkpoint from resuming.
-PIPELINE_KEYS = ("seeds", "sensitivity_weights", "eval_layouts", "rollout_episodes", "bootstrap_samples",
-                 "smoothing_window", "results_dir", "figures_dir")
-
-
 class ConfigError(ClarsError):
     """A config file or ``--set`` override that is malformed or fails the schema."""
 

@@ -6,6 +6,11 @@ METHODS = {"dqn": "DQN", "iddqn": "IDDQN", "eppe_dqn": "EPPE-DQN", "count_dqn": 
 BASELINES = ("dqn", "iddqn", "eppe_dqn", "count_dqn")
 CLARS_PARTS = ("ars", "per", "cl")  # the parts of CLARS-DQN an ablation can switch off
 
+# Keys only the workflow reads (its seeds, layouts, report settings): no run reads them, so changing
+# one neither retrains a run nor stops a checkpoint from resuming.
+PIPELINE_KEYS = ("seeds", "sensitivity_weights", "eval_layouts", "rollout_episodes", "bootstrap_samples",
+                 "smoothing_window", "results_dir", "figures_dir")
+
 # The config keys that only one method reads (workflow/config.yaml's method sections), and those
 # CLARS-DQN reads only while a part is on; every other training key is shared by all five. A run is
 # stale only when a key it reads changes, so tuning ARS retrains neither DQN nor CLARS-DQN without
@@ -25,6 +30,6 @@ OWN_KEYS = {
 
 def keys_not_read(method: str, off=()) -> set[str]:
     """The config keys a run of ``method`` with the CLARS parts ``off`` switched off never reads:
-    the other methods' own keys and the switched-off parts'."""
-    return {key for other, keys in OWN_KEYS.items() if other != method for key in keys} | {
-        key for part in off for key in PART_KEYS[part]}
+    the workflow's, the other methods' own keys and the switched-off parts'."""
+    return {*PIPELINE_KEYS, *(key for other, keys in OWN_KEYS.items() if other != method for key in keys),
+            *(key for part in off for key in PART_KEYS[part])}

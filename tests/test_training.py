@@ -18,7 +18,7 @@ from clars.curriculum import Curriculum
 from clars.layouts import make_tasks
 from clars.learner import Clock, n_step_returns
 from clars.mapfile import write_map, write_tasks
-from clars.methods import CLARS_PARTS, METHODS, OWN_KEYS, keys_not_read
+from clars.methods import CLARS_PARTS, METHODS, OWN_KEYS, PIPELINE_KEYS, keys_not_read
 
 TINY = ["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8", "train_frequency=4",
         "final_eval_tasks=10", "eval_tasks=10", "eval_every=40", "checkpoint_every=32", "curriculum_eval_every=24",
@@ -255,17 +255,19 @@ OTHER_VALUES = {"iddqn_weight": 0.4, "eppe_weight": 0.3, "eppe_adapt_every": 3, 
                 "count_beta": 0.2, "ars_weight": 0.5, "ars_learning_rate": 0.01, "critic_learning_rate": 0.01,
                 "ars_update_every": 1, "ars_window": 32, "tau_min": 0.3, "per_alpha": 0.9, "per_beta_start": 0.1,
                 "per_eps": 0.1, "curriculum_stages": ["blank", "fishbone"], "curriculum_eval_every": 8,
-                "curriculum_eval_tasks": 3, "curriculum_threshold": 0.0}
+                "curriculum_eval_tasks": 3, "curriculum_threshold": 0.0,
+                "seeds": [5], "sensitivity_weights": [0.2], "eval_layouts": ["leaf"], "rollout_episodes": 2,
+                "bootstrap_samples": 10, "smoothing_window": 3, "results_dir": "elsewhere", "figures_dir": "elsewhere"}
 
 
-def test_other_value_table_covers_every_methods_own_keys():
-    assert set(OTHER_VALUES) == {key for keys in OWN_KEYS.values() for key in keys}
+def test_other_value_table_covers_every_key_a_run_may_not_read():
+    assert set(OTHER_VALUES) == {*PIPELINE_KEYS, *(key for keys in OWN_KEYS.values() for key in keys)}
 
 
 @pytest.mark.parametrize(("method", "off"), [*((m, ()) for m in METHODS), *(("clars_dqn", (p,)) for p in CLARS_PARTS)])
 def test_a_run_reads_none_of_the_keys_it_is_said_not_to(tmp_path, method, off):
-    """What lets the pipeline keep a run when only a key of another method, or of a switched-off
-    part, changes (clars.methods.keys_not_read)."""
+    """What lets the pipeline keep a run when only a workflow key, a key of another method or of a
+    switched-off part changes (clars.methods.keys_not_read)."""
     train = importlib.import_module(f"clars.{method}").train
     if off:
         switches = Switches(**{part: False for part in off})

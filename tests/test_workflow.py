@@ -338,7 +338,8 @@ def test_verify_passes_then_finds_a_changed_table_and_a_foreign_run(tmp_path):
 
 
 def main_panel(cfg):
-    return [[(pipeline.LABELS[m], run) for m, run in pipeline.main_runs(cfg).items()]]
+    labels = dict(pipeline.LABELS, iddqn=f"IDDQN (w = {pipeline.weight_tag(cfg['iddqn_weight'])})")
+    return [[(labels[m], run) for m, run in pipeline.main_runs(cfg).items()]]
 
 
 def weight_panels(cfg, methods):
@@ -416,6 +417,9 @@ def test_curve_figures(synthetic, name):
             n_changes = sum(len(res.summary(run.id, seed)["stage_changes"]) for seed in res.seeds)
             assert [len(t.get_xdata()) for t in ticks] == [n_changes], label
         assert (STAGE_CHANGE in labels) == any(run.has_curriculum for _, run in runs)
+        # beside a curriculum's stages, the map the runs without one trained on
+        mixed = {run.has_curriculum for _, run in runs} == {True, False}
+        assert (f"curriculum: none, on {cfg['train_map']} throughout" in labels) == mixed
     # the legends shown (one per panel, or one for the figure) name every run drawn, and only those
     legends = [ax.get_legend() for ax in fig.axes if ax.get_legend()] + fig.legends
     shown = {t.get_text() for legend in legends for t in legend.get_texts()}

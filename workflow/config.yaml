@@ -71,7 +71,7 @@ seeds: [0, 1, 2]                       # ours: 3 seeds per configuration (README
 sensitivity_weights: [0.1, 0.3, 0.5]   # paper section 4.1
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]
 rollout_episodes: 3                    # ours: episodes per rerun recording
-bootstrap_samples: 2000                # ours: unused since CLAIMS.md's intervals became t intervals (analysis.py); kept while the pinned run's checkpoints, whose config records it, resume
+bootstrap_samples: 2000                # ours: unused since CLAIMS.md's intervals became t intervals (analysis.py); kept while the pinned runs' summary.json, whose config records it, are checked by verify.py
 smoothing_window: 100                  # ours: episodes in the moving average of the reward curves
 results_dir: results
 figures_dir: paper_figures

@@ -152,13 +152,14 @@ def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=No
     ``window``: episodes of the moving average (``smoothing_window`` unless given)."""
     window = int(res.config["smoothing_window"]) if window is None else window
     stages = res.config["curriculum_stages"]
-    any_curriculum = False
+    any_curriculum = any_plain = False
     for label, run, color in runs:
         grid, curves = seed_curves(res, run.id, key, window, transform)
         mean, lo, hi = band(curves)
         if len(curves) > 1:  # one seed has no interval
             ax.fill_between(grid, lo, hi, color=color, alpha=0.2, lw=0)
         if not run.has_curriculum:
+            any_plain = True
             ax.plot(grid, mean, color=color, lw=1.4, label=label)
         else:
             any_curriculum = True
@@ -169,7 +170,10 @@ def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=No
             ticks = np.concatenate(changes)
             ax.plot(ticks, np.zeros_like(ticks), ls="none", marker="|", ms=12, mew=1.5, color=color,
                     transform=ax.get_xaxis_transform(), clip_on=False)
-    if any_curriculum:  # legend entries for the line styles and the ticks, in grey: they hold for every colour
+    # Legend entries for the maps, the line styles and the ticks, in grey: they hold for every colour.
+    if any_plain and any_curriculum:
+        ax.plot([], [], color="0.35", lw=1.4, label=f"curriculum: none, on {res.config['train_map']} throughout")
+    if any_curriculum:
         for stage, name in enumerate(stages[:-1]):
             ax.plot([], [], color="0.35", lw=1.4, ls=stage_style(stage, len(stages)),
                     label=f"curriculum: some seed still on {name}")
@@ -190,11 +194,18 @@ def _subtitle(res: Results) -> str:
     return f"mean and 95% t band over {n} seeds" if n > 1 else "1 seed: no band, an interval needs 2"
 
 
+def main_curves(config: dict) -> list:
+    """``plot_runs``' (label, run, colour) for the main comparison, IDDQN's label with its weight."""
+    labels = dict(LABELS, iddqn=f"IDDQN (w = {weight_tag(config['iddqn_weight'])})")
+    return [(labels[m], run, COLORS[m]) for m, run in main_runs(config).items()]
+
+
 def fig2(res: Results, key: str = "return_ex"):
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    plot_runs(ax, res, [(LABELS[m], run, COLORS[m]) for m, run in main_runs(res.config).items()], key)
+    plot_runs(ax, res, main_curves(res.config), key)
     ax.set_ylabel(_ylabel(res, key))
-    ax.set_title(f"Figure 2. Training reward of CLARS-DQN and the baselines ({_subtitle(res)})", fontsize=9)
+    reward = {"return_ex": "extrinsic reward", "return_total": "reward with each method's shaping"}[key]
+    ax.set_title(f"Figure 2. Training {reward}, CLARS-DQN and the baselines ({_subtitle(res)})", fontsize=9)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
@@ -210,7 +221,8 @@ def fig3(res: Results):
         ax.set_title(title, fontsize=9)
         ax.legend(fontsize=7, loc="lower right")
     axes[0].set_ylabel(_ylabel(res))
-    fig.suptitle(f"Figure 3. Reward under different weights w of the shaping term ({_subtitle(res)})", fontsize=9)
+    fig.suptitle(f"Figure 3. Training reward on {res.config['train_map']} under different weights w of the shaping "
+                 f"term ({_subtitle(res)})", fontsize=9)
     return fig
 
 
@@ -237,8 +249,7 @@ def fig_greedy_success(res: Results):
     main comparison (CLARS-DQN too is measured on the training map, whichever map it trains on)."""
     cfg = res.config
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    plot_runs(ax, res, [(LABELS[m], run, COLORS[m]) for m, run in main_runs(cfg).items()], "greedy_success_rate",
-              window=1)
+    plot_runs(ax, res, main_curves(cfg), "greedy_success_rate", window=1)
     ax.set_ylim(-0.02, 1.02)
     ax.set_ylabel(f"greedy success rate on {cfg['train_map']}\n(its first {cfg['eval_tasks']} fixed tasks)")
     ax.set_title(f"Greedy success rate on {cfg['train_map']} during training, measured every "
@@ -265,7 +276,8 @@ def fig_w_r_in(res: Results):
     axes[1].set_title("(b) magnitude (band cut off at 0)", fontsize=9)
     for ax in axes:
         ax.legend(fontsize=7)
-    fig.suptitle(f"Shaping term w·r_in of ARS-DQN over training ({_subtitle(res)})", fontsize=9)
+    fig.suptitle(f"Shaping term w·r_in of ARS-DQN over training on {res.config['train_map']} ({_subtitle(res)})",
+                 fontsize=9)
     return fig
 
 

@@ -15,7 +15,6 @@ from pathlib import Path
 
 import yaml
 
-from clars.config import PIPELINE_KEYS
 from clars.methods import BASELINES, CLARS_PARTS, METHODS, keys_not_read  # noqa: F401  (BASELINES: for the scripts)
 
 LABELS = METHODS  # the paper's method names, in the order of its tables (clars.methods)
@@ -138,9 +137,9 @@ def retype_cli_lists(config: dict) -> None:
 
 
 def training_config(config: dict, run: Run) -> dict:
-    """The config keys that determine a run's training (not the pipeline's, nor those only other
-    methods or switched-off parts read: clars.methods.keys_not_read), with the run's own overrides."""
-    ignored = {*PIPELINE_KEYS, *keys_not_read(run.method, run.off)}
+    """The config keys that determine a run's training (not those it never reads:
+    clars.methods.keys_not_read), with the run's own overrides."""
+    ignored = keys_not_read(run.method, run.off)
     cfg = {k: v for k, v in config.items() if k not in ignored}
     cfg.update(run.sets)
     return cfg

@@ -18,8 +18,6 @@ from claims import write_claims
 from pipeline import all_runs, keys_not_read, read_yaml, training_config
 from tables import write_tables
 
-from clars.config import PIPELINE_KEYS
-
 MAX_DIFF_LINES = 40  # of each differing file's diff
 
 
@@ -47,7 +45,7 @@ def check_run_configs(res: Results) -> list[str]:
         expected = training_config(res.config, run)
         for seed in res.seeds:
             got = {k: v for k, v in res.summary(run.id, seed)["config"].items()
-                   if k not in PIPELINE_KEYS and k not in keys_not_read(run.method, run.off)}
+                   if k not in keys_not_read(run.method, run.off)}
             wrong = sorted(k for k in expected.keys() | got.keys() if expected.get(k) != got.get(k))
             if wrong:
                 k = wrong[0]
