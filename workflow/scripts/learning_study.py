@@ -104,6 +104,10 @@ SETTINGS = [
             ("cl",)),
     Setting("blank_ars_per_eta1e-6_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, "ars_learning_rate=0.000001"),
             ("cl",)),
+    # Does the curriculum catch up when its last stage gets as many steps as the baselines' whole run?
+    # The default config at twice its budget (ε and PER's β stretch with it, as in the paper profile).
+    Setting("fishbone_clars_400k", "a longer budget for the curriculum (probe)", "clars_dqn",
+            ("total_steps=400000",), seeds=(0, 1)),
 ]
 
 
