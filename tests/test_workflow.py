@@ -592,6 +592,16 @@ def test_provenance_names_each_runs_commit_and_a_rerun_writes_the_same_bytes(tmp
     assert data["wall_time_per_rule"]["train"]["jobs"] == len(runs)
 
 
+def test_the_pinned_provenance_names_the_last_commit_of_the_report_code():
+    """A commit that changes workflow/scripts/ without re-making results/PROVENANCE.json (`snakemake
+    --forcerun provenance`, then commit it) leaves a fresh clone's pipeline writing another file."""
+    derivation = json.loads((REPO / "results" / "PROVENANCE.json").read_text())["derivation"]
+    last = provenance.code_version(derivation["code"], repo=REPO)["commit"]
+    if last is None:
+        pytest.skip("not a git checkout")
+    assert derivation["commit"] == last and derivation["uncommitted_changes"] is False
+
+
 def test_a_run_without_a_stamp_outside_git_has_an_unknown_commit(tmp_path):
     run_dir = tmp_path / "run"
     run_dir.mkdir()
