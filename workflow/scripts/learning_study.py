@@ -299,8 +299,10 @@ def figure(runs: dict[str, list[dict]], path: Path):
                   key=lambda m: list(MAP_TITLES).index(m) if m in MAP_TITLES else len(MAP_TITLES))
     fig, axes = plt.subplots(2, len(maps), figsize=(5.5 * len(maps), 8.5), squeeze=False)
     drawn = [0] * len(maps)  # settings drawn per panel so far: colours repeat across panels, not within one
+    curriculum = [False] * len(maps)  # whether a panel has a run whose curriculum is on
     for name, group in runs.items():
         col = maps.index(group[0]["final_eval"]["map"])
+        curriculum[col] |= group[0]["method"] == "clars_dqn" and "--no-cl" not in group[0]["flags"]
         k = drawn[col]
         color = plt.get_cmap("tab20")((2 * k) % 20 + (k // 10) % 2)  # ten dark hues, then their light shades
         drawn[col] += 1
@@ -314,7 +316,10 @@ def figure(runs: dict[str, list[dict]], path: Path):
             mean = np.mean([np.interp(grid, x, y) for x, y in curves], axis=0)
             ax.plot(grid, mean, color=color, lw=2, label=f"{name} ({len(group)} seed{'s' * (len(group) > 1)})")
     for col, name in enumerate(maps):
-        axes[0, col].set_title(f"trained and evaluated on {MAP_TITLES.get(name, name)}")
+        title = f"trained and evaluated on {MAP_TITLES.get(name, name)}"
+        if curriculum[col]:  # its curve is on this map from the first step, its training is not
+            title = f"evaluated on {MAP_TITLES.get(name, name)}; trained on it\n(a curriculum run: on its stages first)"
+        axes[0, col].set_title(title, fontsize=10)
         axes[0, col].set_xlabel("environment steps (all copies)")
         axes[0, col].xaxis.set_major_formatter(lambda v, _: f"{v / 1000:g}k" if v else "0")  # no run-together labels
         axes[1, col].set_xlabel("training wall seconds (one core of a shared 2-core machine)")
