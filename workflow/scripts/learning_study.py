@@ -300,9 +300,10 @@ def figure(runs: dict[str, list[dict]], path: Path):
     fig, axes = plt.subplots(2, len(maps), figsize=(5.5 * len(maps), 8.5), squeeze=False)
     drawn = [0] * len(maps)  # settings drawn per panel so far: colours repeat across panels, not within one
     curriculum = [False] * len(maps)  # whether a panel has a run whose curriculum is on
+    settings = {s.name: s for s in SETTINGS}  # `runs` is `kept`'s: by setting name
     for name, group in runs.items():
         col = maps.index(group[0]["final_eval"]["map"])
-        curriculum[col] |= group[0]["method"] == "clars_dqn" and "--no-cl" not in group[0]["flags"]
+        curriculum[col] |= settings[name].run.has_curriculum
         k = drawn[col]
         color = plt.get_cmap("tab20")((2 * k) % 20 + (k // 10) % 2)  # ten dark hues, then their light shades
         drawn[col] += 1
