@@ -112,8 +112,14 @@ def td_loss(q_net, target_net, batch: dict, double: bool, weights=None):
             next_q = next_values.max(1).values
         target = batch["reward"] + batch["discount"] * (1.0 - batch["done"]) * next_q
     td = target - q
-    squared = td.pow(2) if weights is None else weights * td.pow(2)
-    return squared.mean(), td.detach()
+    penalty = td_penalty(td) if weights is None else weights * td_penalty(td)
+    return penalty.mean(), td.detach()
+
+
+def td_penalty(td: torch.Tensor) -> torch.Tensor:
+    """Loss (15)'s penalty on each TD error: its square. (The learning study's `huber` candidate
+    replaces this function, SB3's smooth L1.)"""
+    return td.pow(2)
 
 
 class QLearner:

@@ -694,6 +694,8 @@ def test_shaping_at_the_end_reads_a_per_action_preference_from_the_model(tmp_pat
     from clars import clars_dqn
     from clars.common import safetensors_bytes
     from clars.config import load_config
+    from clars.env import TaskSampler
+    from clars.mapfile import load_map
 
     cfg = load_config(overrides=["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8",
                                  "final_eval_tasks=10", "eval_tasks=10", "checkpoint_every=1000", "train_map=blank"])
@@ -712,3 +714,36 @@ def test_shaping_at_the_end_reads_a_per_action_preference_from_the_model(tmp_pat
     # the other actions' w·|r_in| is w·|r_η(b) − Σ π_ε r_η| > 0, and at most 2w
     assert 0 < shaping["median_abs_w_r_in_other_actions"] <= 2 * cfg["ars_weight"]
     assert 0 <= shaping["share_where_w_r_in_exceeds_the_gap"] <= 1
+    # r_η's best move is "up" in every state: a shortest-path move exactly where "up" is one
+    agents, goals = TaskSampler(load_map("blank")[1]).sample(np.random.default_rng(0), 200)
+    up_is_shortest = learning_study.shortest_path_moves(load_map("blank")[1], agents, goals)[:, 0].mean()
+    assert shaping["r_eta_best_is_a_shortest_path_move"] == round(float(up_is_shortest), 3)
+    assert 0 < shaping["shortest_path_moves_share"] < 1
+
+
+def test_shortest_path_moves_are_the_moves_that_shorten_the_way_round_a_wall():
+    import learning_study
+
+    blocked = np.zeros((3, 3), bool)
+    blocked[1, 1] = True  # the goal (0, 1) is reached from (2, 1) round either side of the wall
+    moves = learning_study.shortest_path_moves(blocked, np.array([[2, 1], [0, 0], [1, 0]]), np.array([[0, 1]] * 3))
+    #                         up     down   left   right
+    assert moves.tolist() == [[False, False, True, True],  # (2, 1): up is the wall, both sides are as short
+                              [False, False, False, True],  # (0, 0): right onto the goal
+                              [True, False, False, False]]  # (1, 0): up, then right
+
+
+def test_the_studys_variants_patch_the_function_they_name(monkeypatch):
+    import learning_study
+
+    import clars.clars_dqn
+    import clars.learner
+
+    monkeypatch.setattr(clars.learner, "td_penalty", clars.learner.td_penalty)  # undone after the test
+    monkeypatch.setattr(clars.clars_dqn, "intrinsic_reward_network", clars.clars_dqn.intrinsic_reward_network)
+    assert clars.learner.td_penalty(torch.tensor([0.5, -2.0])).tolist() == [0.25, 4.0]
+    assert not clars.clars_dqn.intrinsic_reward_network(16).head[-1].weight.any()
+    learning_study.VARIANTS["huber"]()
+    learning_study.VARIANTS["eta_default_init"]()
+    assert clars.learner.td_penalty(torch.tensor([0.5, -2.0])).tolist() == [0.125, 1.5]  # ½x² inside ±1, |x| − ½ out
+    assert clars.clars_dqn.intrinsic_reward_network(16).head[-1].weight.abs().min() > 0

@@ -47,6 +47,8 @@ OLD_ETA = "ars_learning_rate=0.0001"
 # Half-length 16x16 runs for CLARS-DQN's parts: ε still reaches its floor at 40000 steps (PER's β
 # anneals over the shorter run).
 HALF_16 = ("total_steps=100000", "exploration_fraction=0.4", "train_map=blank")
+# `clars bench --peer --steps 100000`'s run of our DQN.
+PEER_100K = ("train_map=blank", "total_steps=100000", "checkpoint_every=100000")
 # The first 16x16 runs: the learner before the replay-ratio question.
 FIRST_16 = ("total_steps=60000", "train_frequency=2", "exploration_fraction=0.3", "checkpoint_every=10000",
             "eval_every=2000")
@@ -60,6 +62,7 @@ class Setting:
     sets: tuple[str, ...] = ()
     off: tuple[str, ...] = ()  # the parts of CLARS-DQN switched off
     seeds: tuple[int, ...] = (0, 1, 2)
+    variant: str = ""  # a candidate that is not a config key (VARIANTS): the run's code is patched
 
     @property
     def run(self) -> Run:
@@ -108,7 +111,47 @@ SETTINGS = [
     # The default config at twice its budget (ε and PER's β stretch with it, as in the paper profile).
     Setting("fishbone_clars_400k", "a longer budget for the curriculum (probe)", "clars_dqn",
             ("total_steps=400000",), seeds=(0, 1)),
+    # ExploRS's reward network starts at PyTorch's default initialisation, not at zero: does (13) then
+    # learn a reward of the state (r_η's best move a shortest-path move more often than chance)?
+    # At today's α_η, and at ten times it (ExploRS moves its reward faster than its policy).
+    Setting("blank_ars_per_eta_init_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("cl",),
+            variant="eta_default_init"),
+    Setting("blank_ars_per_eta_init_eta1e-4_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA), ("cl",),
+            variant="eta_default_init"),
+    # The peer check's gap (peer.md): our DQN with SB3's Huber loss, in the peer check's own run
+    # (`clars bench --peer --steps 100000`); blank_100k checks that this setting is that run.
+    Setting("blank_100k", "the peer gap", "dqn", PEER_100K, seeds=(0,)),
+    Setting("blank_huber_100k", "the peer gap", "dqn", PEER_100K, variant="huber"),
+    # The same budget for the baselines: does CLARS-DQN's 400000-step result beat theirs?
+    Setting("fishbone_dqn_400k", "a longer budget for the curriculum (probe)", "dqn", ("total_steps=400000",),
+            seeds=(0, 1)),
+    Setting("fishbone_iddqn_400k", "a longer budget for the curriculum (probe)", "iddqn", ("total_steps=400000",),
+            seeds=(0, 1)),
 ]
+
+
+# Candidates tried before they earn a config key: a key that the pinned runs' summaries lack would
+# make every one of them out of date, and most candidates are not adopted. Each patches one
+# function of the package in the run's own process (`train_one`); an adopted one becomes a key.
+def eta_default_init():
+    """r_η's output layer at PyTorch's default initialisation, as ExploRS's reward network starts,
+    so the features below it get a gradient from the first step (ours starts it at zero)."""
+    import clars.clars_dqn
+    from clars.nets import GridCNN
+
+    clars.clars_dqn.intrinsic_reward_network = lambda size: GridCNN(size, size, 4, bound=True)
+
+
+def huber():
+    """The Huber loss (smooth L1, δ = 1) on the TD error in place of loss (15)'s square, as SB3's DQN."""
+    import torch.nn.functional as F
+
+    import clars.learner
+
+    clars.learner.td_penalty = lambda td: F.smooth_l1_loss(td, td.new_zeros(td.shape), reduction="none")
+
+
+VARIANTS = {"eta_default_init": eta_default_init, "huber": huber}
 
 
 def run_dir(setting: Setting, seed: int) -> Path:
@@ -132,7 +175,8 @@ def train_one(setting: Setting, seed: int) -> str:
     if (out / "summary.json").exists():
         return f"{out}: done"
     out.parent.mkdir(parents=True, exist_ok=True)
-    command = ["clars", "train", setting.method, *setting.run.flags, "--seed", str(seed), "--out", str(out),
+    launch = [sys.executable, __file__, "variant", setting.variant] if setting.variant else ["clars"]
+    command = [*launch, "train", setting.method, *setting.run.flags, "--seed", str(seed), "--out", str(out),
                "--resume", "--threads", "1", *[arg for s in setting.sets for arg in ("--set", s)]]
     with open(out.parent / f"seed{seed}.log", "w") as log:
         code = subprocess.call(command, stdout=log, stderr=subprocess.STDOUT)
@@ -159,8 +203,9 @@ def train(names: list[str], jobs: int, seeds: list[int] | None = None):
 def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
     """What a finished ARS run's r_η does on ``n_states`` random states of its map: the mean and the
     share of positive values per action (0 or 1 for an action whose sign is the same in every
-    state), the share saturated (|r_η| > 0.9), and w·r_in at the actions ε-greedy does not prefer
-    against the Q-network's action gap (largest minus second largest Q)."""
+    state), the share saturated (|r_η| > 0.9), w·r_in at the actions ε-greedy does not prefer
+    against the Q-network's action gap (largest minus second largest Q), and how often r_η's and
+    Q's highest action is a shortest-path move (against the share of moves that are: chance)."""
     import torch
 
     from clars.clars_dqn import behaviour_centred
@@ -184,13 +229,34 @@ def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
     others = np.ones(r_in.shape, bool)
     others[np.arange(n_states), q_values.argmax(1).numpy()] = False
     w_r_in = np.abs(cfg["ars_weight"] * r_in.numpy())
+    optimal = shortest_path_moves(blocked, agents, goals)
+    rows = np.arange(n_states)
     return {"map": map_name, "states": n_states,
             "r_eta_mean_per_action": [round(float(v), 3) for v in r_values.mean(0)],
             "r_eta_positive_per_action": [round(float(v), 3) for v in (r_values > 0).float().mean(0)],
             "r_eta_saturated": round(float((r_values.abs() > 0.9).float().mean()), 3),
             "median_abs_w_r_in_other_actions": round(float(np.median(w_r_in[others])), 4),
             "median_q_gap": round(float(np.median(gap)), 4),
-            "share_where_w_r_in_exceeds_the_gap": round(float(np.mean(np.where(others, w_r_in, 0).max(1) > gap)), 3)}
+            "share_where_w_r_in_exceeds_the_gap": round(float(np.mean(np.where(others, w_r_in, 0).max(1) > gap)), 3),
+            "r_eta_best_is_a_shortest_path_move": round(float(optimal[rows, r_values.argmax(1).numpy()].mean()), 3),
+            "q_best_is_a_shortest_path_move": round(float(optimal[rows, q_values.argmax(1).numpy()].mean()), 3),
+            "shortest_path_moves_share": round(float(optimal.mean()), 3)}
+
+
+def shortest_path_moves(blocked: np.ndarray, agents: np.ndarray, goals: np.ndarray) -> np.ndarray:
+    """(states, 4) bool: which of the moves (up, down, left, right) shortens the way to the goal."""
+    from clars.env import MOVES
+    from clars.oracle import distance_field
+
+    h, w = blocked.shape
+    optimal = np.zeros((len(agents), len(MOVES)), bool)
+    fields = {}
+    for i, (agent, goal) in enumerate(zip(map(tuple, agents), map(tuple, goals), strict=True)):
+        dist = fields.setdefault(goal, distance_field(blocked, goal))
+        for a, (dr, dc) in enumerate(MOVES):
+            r, c = agent[0] + dr, agent[1] + dc
+            optimal[i, a] = 0 <= r < h and 0 <= c < w and not blocked[r, c] and dist[r, c] == dist[agent] - 1
+    return optimal
 
 
 def collect(out: Path):
@@ -210,6 +276,7 @@ def collect(out: Path):
                       for r in map(json.loads, (run / "metrics.jsonl").open()) if "greedy_success_rate" in r]
             record = {"setting": setting.name, "question": setting.question, "method": setting.method,
                       "flags": list(setting.run.flags), "sets": list(setting.sets), "seed": seed,
+                      **({"variant": setting.variant} if setting.variant else {}),
                       **{k: summary[k] for k in ("env_steps", "episodes", "gradient_steps", "wall", "final_eval")},
                       **{k: summary["config"][k] for k in ("train_frequency", "learning_starts", "batch_size")},
                       "curve": {"env_steps": [p[0] for p in points], "train_seconds": [p[1] for p in points],
@@ -255,7 +322,7 @@ def report_table(runs: dict[str, list[dict]]) -> list[str]:
     for name, group in runs.items():
         for run in group:
             final, curve = run["final_eval"], run["curve"]["greedy_success_rate"]
-            method = " ".join([run["method"], *run["flags"]])
+            method = " ".join([run["method"], *run["flags"], *([f"[{run['variant']}]"] if "variant" in run else [])])
             rows.append(f"| {name} | {run['question']} | {method} | {run['seed']} | {final['map']} "
                         f"| {run['env_steps']} "
                         f"| {run['gradient_steps']} | {run['wall']['total']:.0f} "
@@ -269,8 +336,8 @@ def shaping_table(runs: dict[str, list[dict]]) -> list[str]:
     """r_η at the end of each ARS run (`shaping_at_the_end`)."""
     rows = ["| setting | seed | map | mean r_η per action (up, down, left, right) | share > 0 per action "
             "| share saturated | median w·\\|r_in\\| at the other actions | median Q gap "
-            "| states where it exceeds the gap |",
-            "| --- | ---: | --- | --- | --- | ---: | ---: | ---: | ---: |"]
+            "| states where it exceeds the gap | r_η's best move is a shortest-path move | Q's is | chance |",
+            "| --- | ---: | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for name, group in runs.items():
         for run in group:
             if "shaping" in run:
@@ -279,7 +346,9 @@ def shaping_table(runs: dict[str, list[dict]]) -> list[str]:
                             f"| {', '.join(f'{v:+.2f}' for v in sh['r_eta_mean_per_action'])} "
                             f"| {', '.join(f'{v:.2f}' for v in sh['r_eta_positive_per_action'])} "
                             f"| {sh['r_eta_saturated']:.2f} | {sh['median_abs_w_r_in_other_actions']:.4f} "
-                            f"| {sh['median_q_gap']:.4f} | {sh['share_where_w_r_in_exceeds_the_gap']:.2f} |")
+                            f"| {sh['median_q_gap']:.4f} | {sh['share_where_w_r_in_exceeds_the_gap']:.2f} "
+                            f"| {sh['r_eta_best_is_a_shortest_path_move']:.2f} "
+                            f"| {sh['q_best_is_a_shortest_path_move']:.2f} | {sh['shortest_path_moves_share']:.2f} |")
     return rows
 
 
@@ -361,11 +430,19 @@ def main(argv=None):
     t.add_argument("names", nargs="*", help="settings to train (default: all)")
     t.add_argument("--jobs", type=int, default=2)
     t.add_argument("--seeds", type=int, nargs="*", help="only these seeds (default: each setting's own)")
+    v = sub.add_parser("variant", help="run a clars command with a candidate's patch (VARIANTS)")
+    v.add_argument("variant", choices=sorted(VARIANTS))
+    v.add_argument("clars_args", nargs=argparse.REMAINDER, help="the clars command line, e.g. train dqn --seed 0")
     r = sub.add_parser("report", help="keep the finished runs' figures; write learning.md's table, learning.png/pdf")
     r.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     if args.command == "train":
         train(args.names, args.jobs, args.seeds)
+    elif args.command == "variant":
+        from clars.cli import main as clars
+
+        VARIANTS[args.variant]()
+        clars(args.clars_args)
     else:
         report(args.out)
 
