@@ -41,7 +41,9 @@ and at w = 0.1 the ±0.2 it then adds to the other actions' rewards (several tim
 gaps) held those two seeds' greedy success on blank at 0.85 and 0.52. The
 default α_η is therefore small enough that r_η stays far from its bounds over a run; it then also
 stays small, so ARS changes little: a state-dependent r_η is what (13) is meant to give, and did
-not here.
+not here. Starting r_η's output layer at PyTorch's default initialisation (ExploRS's start) does not
+change that: at α_η = 1e-4 two of three seeds collapsed to one value per action the same way, only
+sooner (learning.md, item 13).
 """
 
 from __future__ import annotations

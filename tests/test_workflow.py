@@ -719,6 +719,8 @@ def test_shaping_at_the_end_reads_a_per_action_preference_from_the_model(tmp_pat
     up_is_shortest = learning_study.shortest_path_moves(load_map("blank")[1], agents, goals)[:, 0].mean()
     assert shaping["r_eta_best_is_a_shortest_path_move"] == round(float(up_is_shortest), 3)
     assert 0 < shaping["shortest_path_moves_share"] < 1
+    assert shaping["shortest_path_moves_share"] <= shaping["best_fixed_move_share"] >= shaping[
+        "r_eta_best_is_a_shortest_path_move"]  # "up" everywhere is one fixed move: the best one does as well
 
 
 def test_shortest_path_moves_are_the_moves_that_shorten_the_way_round_a_wall():

@@ -109,24 +109,23 @@ SETTINGS = [
             ("cl",)),
     # Does the curriculum catch up when its last stage gets as many steps as the baselines' whole run?
     # The default config at twice its budget (ε and PER's β stretch with it, as in the paper profile).
-    Setting("fishbone_clars_400k", "a longer budget for the curriculum (probe)", "clars_dqn",
-            ("total_steps=400000",), seeds=(0, 1)),
-    # ExploRS's reward network starts at PyTorch's default initialisation, not at zero: does (13) then
-    # learn a reward of the state (r_η's best move a shortest-path move more often than chance)?
-    # At today's α_η, and at ten times it (ExploRS moves its reward faster than its policy).
-    Setting("blank_ars_per_eta_init_100k", "ARS on 16x16 blank", "clars_dqn", HALF_16, ("cl",),
-            variant="eta_default_init"),
-    Setting("blank_ars_per_eta_init_eta1e-4_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA), ("cl",),
-            variant="eta_default_init"),
-    # The peer check's gap (peer.md): our DQN with SB3's Huber loss, in the peer check's own run
-    # (`clars bench --peer --steps 100000`); blank_100k checks that this setting is that run.
-    Setting("blank_100k", "the peer gap", "dqn", PEER_100K, seeds=(0,)),
-    Setting("blank_huber_100k", "the peer gap", "dqn", PEER_100K, variant="huber"),
+    Setting("fishbone_clars_400k", "a longer budget for the curriculum (probe)", "clars_dqn", ("total_steps=400000",),
+            seeds=(0, 1)),
     # The same budget for the baselines: does CLARS-DQN's 400000-step result beat theirs?
     Setting("fishbone_dqn_400k", "a longer budget for the curriculum (probe)", "dqn", ("total_steps=400000",),
             seeds=(0, 1)),
     Setting("fishbone_iddqn_400k", "a longer budget for the curriculum (probe)", "iddqn", ("total_steps=400000",),
             seeds=(0, 1)),
+    # ExploRS's reward network starts at PyTorch's default initialisation, not at zero, and learns
+    # faster than its policy: at α_η = 1e-4, does (13) then learn a reward of the state (r_η's best
+    # move a shortest-path move more often than chance) instead of saturating per action?
+    Setting("blank_ars_per_eta_init_eta1e-4_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA), ("cl",),
+            variant="eta_default_init"),
+    # The peer check's gap (peer.md): our DQN with SB3's Huber loss, in the peer check's own run
+    # (`clars bench --peer --steps 100000`, whose runs of our DQN with the squared loss are peer.json's;
+    # blank_100k checks on one seed that this setting is that run).
+    Setting("blank_100k", "the peer gap", "dqn", PEER_100K, seeds=(0,)),
+    Setting("blank_huber_100k", "the peer gap", "dqn", PEER_100K, variant="huber"),
 ]
 
 
@@ -205,7 +204,8 @@ def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
     share of positive values per action (0 or 1 for an action whose sign is the same in every
     state), the share saturated (|r_η| > 0.9), w·r_in at the actions ε-greedy does not prefer
     against the Q-network's action gap (largest minus second largest Q), and how often r_η's and
-    Q's highest action is a shortest-path move (against the share of moves that are: chance)."""
+    Q's highest action is a shortest-path move, against two yardsticks: a random move (the share
+    of moves that are) and the best fixed move (one action in every state, as a per-action r_η)."""
     import torch
 
     from clars.clars_dqn import behaviour_centred
@@ -240,7 +240,8 @@ def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
             "share_where_w_r_in_exceeds_the_gap": round(float(np.mean(np.where(others, w_r_in, 0).max(1) > gap)), 3),
             "r_eta_best_is_a_shortest_path_move": round(float(optimal[rows, r_values.argmax(1).numpy()].mean()), 3),
             "q_best_is_a_shortest_path_move": round(float(optimal[rows, q_values.argmax(1).numpy()].mean()), 3),
-            "shortest_path_moves_share": round(float(optimal.mean()), 3)}
+            "shortest_path_moves_share": round(float(optimal.mean()), 3),
+            "best_fixed_move_share": round(float(optimal.mean(0).max()), 3)}
 
 
 def shortest_path_moves(blocked: np.ndarray, agents: np.ndarray, goals: np.ndarray) -> np.ndarray:
@@ -336,8 +337,9 @@ def shaping_table(runs: dict[str, list[dict]]) -> list[str]:
     """r_η at the end of each ARS run (`shaping_at_the_end`)."""
     rows = ["| setting | seed | map | mean r_η per action (up, down, left, right) | share > 0 per action "
             "| share saturated | median w·\\|r_in\\| at the other actions | median Q gap "
-            "| states where it exceeds the gap | r_η's best move is a shortest-path move | Q's is | chance |",
-            "| --- | ---: | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
+            "| states where it exceeds the gap | r_η's best move is a shortest-path move | Q's is "
+            "| a random move is | the best fixed move is |",
+            "| --- | ---: | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"]
     for name, group in runs.items():
         for run in group:
             if "shaping" in run:
@@ -348,7 +350,8 @@ def shaping_table(runs: dict[str, list[dict]]) -> list[str]:
                             f"| {sh['r_eta_saturated']:.2f} | {sh['median_abs_w_r_in_other_actions']:.4f} "
                             f"| {sh['median_q_gap']:.4f} | {sh['share_where_w_r_in_exceeds_the_gap']:.2f} "
                             f"| {sh['r_eta_best_is_a_shortest_path_move']:.2f} "
-                            f"| {sh['q_best_is_a_shortest_path_move']:.2f} | {sh['shortest_path_moves_share']:.2f} |")
+                            f"| {sh['q_best_is_a_shortest_path_move']:.2f} | {sh['shortest_path_moves_share']:.2f} "
+                            f"| {sh['best_fixed_move_share']:.2f} |")
     return rows
 
 
@@ -372,7 +375,8 @@ def figure(runs: dict[str, list[dict]], path: Path):
     settings = {s.name: s for s in SETTINGS}  # `runs` is `kept`'s: by setting name
     for name, group in runs.items():
         col = maps.index(group[0]["final_eval"]["map"])
-        curriculum[col] |= settings[name].run.has_curriculum
+        by_curriculum = settings[name].run.has_curriculum
+        curriculum[col] |= by_curriculum
         k = drawn[col]
         color = plt.get_cmap("tab20")((2 * k) % 20 + (k // 10) % 2)  # ten dark hues, then their light shades
         drawn[col] += 1
@@ -384,11 +388,13 @@ def figure(runs: dict[str, list[dict]], path: Path):
             # the mean only where every seed has data
             grid = np.linspace(max(x[0] for x, _ in curves), min(x[-1] for x, _ in curves), 60)
             mean = np.mean([np.interp(grid, x, y) for x, y in curves], axis=0)
-            ax.plot(grid, mean, color=color, lw=2, label=f"{name} ({len(group)} seed{'s' * (len(group) > 1)})")
+            ax.plot(grid, mean, color=color, lw=2, label=f"{name} ({len(group)} seed{'s' * (len(group) > 1)}"
+                    + ("; curriculum: its stages first)" if by_curriculum else ")"))
     for col, name in enumerate(maps):
         title = f"trained and evaluated on {MAP_TITLES.get(name, name)}"
         if curriculum[col]:  # its curve is on this map from the first step, its training is not
-            title = f"evaluated on {MAP_TITLES.get(name, name)}; trained on it\n(a curriculum run: on its stages first)"
+            title = (f"evaluated on {MAP_TITLES.get(name, name)}; trained on it\n"
+                     "(curriculum runs, as marked: on their stages first)")
         axes[0, col].set_title(title, fontsize=10)
         axes[0, col].set_xlabel("environment steps (all copies)")
         axes[0, col].xaxis.set_major_formatter(lambda v, _: f"{v / 1000:g}k" if v else "0")  # no run-together labels
