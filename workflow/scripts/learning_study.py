@@ -5,6 +5,7 @@ environment steps and against wall seconds.
 
     python workflow/scripts/learning_study.py train [SETTING ...] [--jobs 2]  # missing runs, into build/study/
     python workflow/scripts/learning_study.py report                          # results/benchmarks/learning.*
+    python workflow/scripts/learning_study.py variant NAME train dqn ...      # one run with a candidate's patch
 
 Training is `clars train` with one torch thread per job, resumable; the report reads only the
 runs' own files (summary.json, metrics.jsonl). Wall seconds are the runs' training timers, on
@@ -118,7 +119,7 @@ SETTINGS = [
             seeds=(0, 1)),
     # ExploRS's reward network starts at PyTorch's default initialisation, not at zero, and learns
     # faster than its policy: at α_η = 1e-4, does (13) then learn a reward of the state (r_η's best
-    # move a shortest-path move more often than chance) instead of saturating per action?
+    # move a shortest-path move more often than the best fixed move) instead of saturating per action?
     Setting("blank_ars_per_eta_init_eta1e-4_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA), ("cl",),
             variant="eta_default_init"),
     # The peer check's gap (peer.md): our DQN with SB3's Huber loss, in the peer check's own run
