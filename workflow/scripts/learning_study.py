@@ -247,17 +247,17 @@ def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
 
 def shortest_path_moves(blocked: np.ndarray, agents: np.ndarray, goals: np.ndarray) -> np.ndarray:
     """(states, 4) bool: which of the moves (up, down, left, right) shortens the way to the goal."""
-    from clars.env import MOVES
+    from clars.env import MOVES, Rewards, _transition  # the environment's own move
     from clars.oracle import distance_field
 
-    h, w = blocked.shape
+    fields = {goal: distance_field(blocked, goal) for goal in set(map(tuple, goals))}
+    dist = np.stack([fields[tuple(goal)] for goal in goals])  # (states, H, W): moves to each state's goal
+    rows = np.arange(len(agents))
+    here = dist[rows, agents[:, 0], agents[:, 1]]
     optimal = np.zeros((len(agents), len(MOVES)), bool)
-    fields = {}
-    for i, (agent, goal) in enumerate(zip(map(tuple, agents), map(tuple, goals), strict=True)):
-        dist = fields.setdefault(goal, distance_field(blocked, goal))
-        for a, (dr, dc) in enumerate(MOVES):
-            r, c = agent[0] + dr, agent[1] + dc
-            optimal[i, a] = 0 <= r < h and 0 <= c < w and not blocked[r, c] and dist[r, c] == dist[agent] - 1
+    for a in range(len(MOVES)):  # a collision leaves the agent where it was: no shorter
+        moved = _transition(blocked, agents, goals, np.full(len(agents), a), Rewards())[0]
+        optimal[:, a] = dist[rows, moved[:, 0], moved[:, 1]] == here - 1
     return optimal
 
 
