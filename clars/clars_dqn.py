@@ -11,7 +11,9 @@ ARS (sections 3.1-3.2), following ExploRS (Devidze, Kamalaruban & Singla, NeurIP
 
 * An intrinsic-reward network r_η(s, ·) (the shared CNN, tanh-bounded, one value per action) is
   evaluated while acting; the replay stores (s, a, r_in, r_ex, s', G_ex), with G_ex the Monte-Carlo
-  extrinsic return-to-go of the stored episode.
+  extrinsic return-to-go of the stored episode. Every episode's log line carries r_spread, the
+  standard deviation of r_η(s, ·) over the actions averaged over the episode's states, and
+  w_r_spread, w times it: how much ARS can re-rank actions, to read against λ3.
 * The Q-network learns from r_ex + w·r_in (equation (3)) with loss (15), PER-weighted, on the same
   n-step targets as every method (`clars.learner`).
 * Every ``ars_update_every`` Q gradient steps, one step with Q and V fixed ascends the
@@ -44,6 +46,18 @@ stays small, so ARS changes little: a state-dependent r_η is what (13) is meant
 not here. Starting r_η's output layer at PyTorch's default initialisation (ExploRS's start) does not
 change that: at α_η = 1e-4 two of three seeds collapsed to one value per action the same way, only
 sooner (learning.md, item 13).
+
+Options the learning study measured (learning.md, items 15 and 16; each a config key, ``ours``):
+
+* ``ars_reward``: what r is (`clars.rewards`): ``network`` (the paper's r_η, the default),
+  ``q_features`` (a linear head without bias on the Q-network's detached penultimate features,
+  centred by their running mean: it cannot express one value per action shared by all states),
+  or ``oracle`` ((13)'s maximiser, +1 at Q's greedy action and −1 elsewhere, nothing learned: the
+  best case any r_η could reach, to measure what (13) can buy here at all).
+* ``ars_after_exploration``: the shaping and (13)'s steps start only once ε first reaches its
+  floor (ExploRS switches its learned reward on late); the critic V learns from the start, so
+  (13)'s first advantages come from a fitted V.
+* ``curriculum_restart_exploration``: on each new curriculum map ε starts its schedule over.
 """
 
 from __future__ import annotations
@@ -73,6 +87,7 @@ from clars.learner import Clock, QLearner, adam, gradient_step
 from clars.methods import CLARS_PARTS, keys_not_read
 from clars.nets import GridCNN
 from clars.replay import PrioritizedReplayBuffer, UniformReplay
+from clars.rewards import STORED_AS, QFeatureReward, intrinsic_reward, spread
 from clars.summary import final_summary, progress_eval
 
 
@@ -109,14 +124,6 @@ def critic_loss(value: torch.Tensor, batch: dict):
     return F.smooth_l1_loss(value, batch["g_ex"])
 
 
-def intrinsic_reward_network(size: int) -> GridCNN:
-    """r_η: the shared CNN, tanh-bounded, with its output layer starting at zero (no shaping at first)."""
-    net = GridCNN(size, size, 4, bound=True)
-    torch.nn.init.zeros_(net.head[-1].weight)
-    torch.nn.init.zeros_(net.head[-1].bias)
-    return net
-
-
 def behaviour_centred(r_values: torch.Tensor, q_values: torch.Tensor, actions: torch.Tensor, epsilon: float):
     """r_η(s, a) − Σ_b π_ε(b|s) r_η(s, b), with π_ε the ε-greedy policy of ``q_values``."""
     n_actions = r_values.shape[1]
@@ -126,18 +133,33 @@ def behaviour_centred(r_values: torch.Tensor, q_values: torch.Tensor, actions: t
 
 
 class ARS:
-    """Adaptive reward shaping: r_η, its critic V, their optimizers and updates."""
+    """Adaptive reward shaping: the intrinsic reward r (``ars_reward``: clars.rewards), its critic
+    V, their optimizers and updates. With ``ars_after_exploration`` the shaping and (13)'s steps
+    wait until ε first reaches its floor (ExploRS switches its learned reward on late); V learns
+    from the start."""
 
     fields = ("r_in", "g_ex")  # stored per transition
 
-    def __init__(self, cfg: dict, device):
+    def __init__(self, cfg: dict, device, q_net, clock: Clock):
         size = cfg["grid_size"]
-        self.cfg, self.weight = cfg, cfg["ars_weight"]
-        self.r_eta = intrinsic_reward_network(size).to(device)
-        self.critic = GridCNN(size, size, 1).to(device)
-        self.eta_optimizer = adam(self.r_eta.parameters(), cfg["ars_learning_rate"])
-        self.critic_optimizer = adam(self.critic.parameters(), cfg["critic_learning_rate"])
-        self.acting = {"r_in": lambda labels, q, actions, eps: behaviour_centred(self.r_eta(labels), q, actions, eps)}
+        self.cfg, self.weight, self.clock = cfg, cfg["ars_weight"], clock
+        self.learned = cfg["ars_reward"] != "oracle"
+        self.r_eta = intrinsic_reward(cfg["ars_reward"], size, q_net).to(device)
+        if self.learned:
+            self.critic = GridCNN(size, size, 1).to(device)
+            self.eta_optimizer = adam(self.r_eta.parameters(), cfg["ars_learning_rate"])
+            self.critic_optimizer = adam(self.critic.parameters(), cfg["critic_learning_rate"])
+        self.starts_at = cfg["exploration_fraction"] * cfg["total_steps"] if cfg["ars_after_exploration"] else 0
+        self.acting = {"r_in": self._stored_r_in,
+                       "r_spread": lambda labels, q_values, actions, epsilon: spread(self.r_eta(labels))}
+
+    @property
+    def on(self) -> bool:
+        return self.clock.env_steps >= self.starts_at
+
+    def _stored_r_in(self, labels, q_values, actions, epsilon):
+        r_in = behaviour_centred(self.r_eta(labels), q_values, actions, epsilon)
+        return r_in if self.on else torch.zeros_like(r_in)
 
     def stored(self, ep) -> dict:
         """What an episode adds to its transitions: r_in, summed over n steps like r_ex, and G_ex."""
@@ -151,27 +173,38 @@ class ARS:
         batch["reward"] = batch["reward"] + self.weight * batch["r_in"]
 
     def update(self, buffer, obstacles, q_net, clock: Clock, timers: Timers, losses: dict, out: Path):
-        """One step of (13) on η, then one of (16) on V, on recent transitions."""
-        if clock.grad_steps % self.cfg["ars_update_every"] != 0:
+        """One step of (13) on η, then one of (16) on V, on recent transitions (the oracle learns nothing)."""
+        if not self.learned or clock.grad_steps % self.cfg["ars_update_every"] != 0:
             return
         batch = batch_tensors(buffer.sample_recent(self.cfg["batch_size"], self.cfg["ars_window"])[1], obstacles)
         tau = max(clock.epsilon, self.cfg["tau_min"])
         with timers("ars"):
             value = self.critic(batch["obs"]).squeeze(1)  # one forward serves (13) and (16)
-            loss_eta = meta_gradient_loss(self.r_eta, q_net, value, batch, tau)
-            gradient_step(self.eta_optimizer, loss_eta, self.cfg["max_grad_norm"])
+            if self.on:
+                if isinstance(self.r_eta, QFeatureReward):
+                    self.r_eta.track(batch["obs"])
+                loss_eta = meta_gradient_loss(self.r_eta, q_net, value, batch, tau)
+                gradient_step(self.eta_optimizer, loss_eta, self.cfg["max_grad_norm"])
+                losses["loss_eta"] = check_finite(loss_eta.item(), "loss_eta", clock.episode, out)
             loss_v = critic_loss(value, batch)
             gradient_step(self.critic_optimizer, loss_v, self.cfg["max_grad_norm"])
-        losses["loss_eta"] = check_finite(loss_eta.item(), "loss_eta", clock.episode, out)
         losses["loss_critic"] = check_finite(loss_v.item(), "loss_critic", clock.episode, out)
 
     def log(self, ep) -> dict:
-        return {"w_r_in": round(float(self.weight * ep.extras["r_in"].mean()), 6)}
+        """w·r_in's mean over the episode (zero by the centring, up to ε's share) and r's spread
+        over the actions at the episode's states (r_spread, and w times it: the shaping's size,
+        to read against the step penalty λ3)."""
+        r_spread = float(ep.extras["r_spread"].mean())
+        return {"w_r_in": round(float(self.weight * ep.extras["r_in"].mean()), 6),
+                "r_spread": round(r_spread, 6), "w_r_spread": round(self.weight * r_spread * self.on, 6)}
 
     def nets(self) -> dict:
-        return {"r_eta": self.r_eta, "critic": self.critic}
+        """The networks a finished run keeps (the oracle has no weights of its own)."""
+        return {STORED_AS[self.cfg["ars_reward"]]: self.r_eta, "critic": self.critic} if self.learned else {}
 
     def parts(self) -> dict:
+        if not self.learned:
+            return {}
         return {**self.nets(), "eta_optimizer": self.eta_optimizer, "critic_optimizer": self.critic_optimizer}
 
 
@@ -210,7 +243,8 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     device = training_device(cfg)
 
     learner = QLearner(cfg, device)
-    ars = ARS(cfg, device) if switches.ars else NoARS()
+    clock, timers, losses = Clock(cfg), Timers(), Latest(loss_q=None, loss_eta=None, loss_critic=None)
+    ars = ARS(cfg, device, learner.q_net, clock) if switches.ars else NoARS()
     fields = ("discount", *ars.fields)
     if switches.per:
         buffer = PrioritizedReplayBuffer(cfg["buffer_size"], rng.spawn(1)[0], cfg["per_alpha"], cfg["per_eps"], fields)
@@ -219,7 +253,6 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     evaluate = greedy_success_rate(learner.q_net, cfg, rng)
     curriculum = Curriculum(stages, cfg["curriculum_eval_every"], cfg["curriculum_threshold"], evaluate)
     collector = Collector(stages, cfg, rng, ars.acting, device)
-    clock, timers, losses = Clock(cfg), Timers(), Latest(loss_q=None, loss_eta=None, loss_critic=None)
     run = RunDir(out, resume, keys_not_read("clars_dqn", switches.off))
     parts = {**learner.parts(), **ars.parts(), "buffer": buffer, "curriculum": curriculum, "collector": collector,
              "clock": clock, "timers": timers, "losses": losses}
@@ -239,6 +272,8 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
             run.log(episode_record(clock, stages[ep.map_id], ep, ars.shaped(ep), losses, timers, **extra))
         if curriculum.stage is not collector.stage:
             collector.set_stage(curriculum.index)
+            if cfg["curriculum_restart_exploration"]:  # explore the new map from ε = epsilon_start again
+                clock.restart_exploration()
 
         # Algorithm 1, lines 13-16 and 19-23: Q on r_ex + w·r_in, PER-weighted; then η and V.
         beta = cfg["per_beta_start"] + (1.0 - cfg["per_beta_start"]) * clock.progress
@@ -260,5 +295,5 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                             nets={"q": learner.q_net, "target": learner.target_net, **ars.nets()}, clock=clock,
                             stage_changes=curriculum.changes,
                             switches={part: getattr(switches, part) for part in CLARS_PARTS})
-    run.finish({"q": learner.q_net, **{k: v for k, v in ars.nets().items() if k == "r_eta"}}, summary)
+    run.finish({"q": learner.q_net, **{k: v for k, v in ars.nets().items() if k != "critic"}}, summary)
     return summary

@@ -7,13 +7,15 @@ the file and the problem and exits with status 2; nothing is half-written.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import sys
 
 from clars import __version__
 from clars.errors import ClarsError
 from clars.mapfile import MAX_SIDE
-from clars.methods import CLARS_PARTS, METHODS
+from clars.methods import CLARS_PARTS, METHODS, REFERENCE_METHODS
+from clars.tensorboard import EVERY
 
 
 def cmd_maps(args):
@@ -47,11 +49,27 @@ def cmd_train(args):
         print(f"clars: warning: total_steps ({cfg['total_steps']}) is less than learning_starts "
               f"({cfg['learning_starts']}): the run ends before its first gradient step", file=sys.stderr)
     module = importlib.import_module(f"clars.{args.method}")
-    summary = module.train(cfg, args.seed, args.out, resume=args.resume, **kwargs)
+    with tensorboard_curves(args, cfg):
+        summary = module.train(cfg, args.seed, args.out, resume=args.resume, **kwargs)
     final = summary["final_eval"]
     print(f"{summary['method']} seed {args.seed}: {summary['env_steps']} environment steps "
           f"({summary['episodes']} episodes) in {summary['wall']['total']:.1f} s; "
           f"greedy on {final['map']}: SR {final['success_rate']:.3f}, APL {final['average_path_length']:.1f}")
+
+
+def tensorboard_curves(args, cfg):
+    """With --tensorboard, the run's curves also go to TensorBoard as it logs them; without, nothing."""
+    if not args.tensorboard:
+        return contextlib.nullcontext()
+    from clars.tensorboard import live
+
+    return live(args.out, cfg, args.tensorboard_every)
+
+
+def cmd_tensorboard(args):
+    from clars.tensorboard import cli_tensorboard
+
+    cli_tensorboard(args)
 
 
 def cmd_evaluate(args):
@@ -112,7 +130,9 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_check_map)
 
     p = sub.add_parser("train", help="train one method and write metrics, summary and model to --out")
-    p.add_argument("method", choices=METHODS)
+    p.add_argument("method", choices=[*METHODS, *REFERENCE_METHODS],
+                   help="one of the paper's methods, or a reference method: "
+                        + ", ".join(f"{name}, {label}" for name, label in REFERENCE_METHODS.items()))
     p.add_argument("--seed", type=int, required=True)
     p.add_argument("--out", required=True, help="run folder")
     p.add_argument("--config", default=None, help="config file whose keys replace the defaults of workflow/config.yaml")
@@ -123,7 +143,22 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", action="store_true", help="continue from --out's last checkpoint, if any")
     p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: one core per run)")
     p.add_argument("--device", choices=("cpu", "cuda", "auto"), default=None, help="shortcut for --set device=...")
+    p.add_argument("--tensorboard", action="store_true",
+                   help="also write TensorBoard curves into --out/tensorboard/ as the run goes (needs the "
+                        "tensorboard extra); the run itself is unchanged")
+    p.add_argument("--tensorboard-every", type=int, default=EVERY, metavar="STEPS",
+                   help="environment steps between TensorBoard points (default %(default)s)")
     p.set_defaults(func=cmd_train)
+
+    p = sub.add_parser(
+        "tensorboard", help="TensorBoard curves of finished runs from their metrics.jsonl (no retraining)",
+        description="Write TensorBoard event files into RUN/tensorboard/ for every run folder under RUNS that "
+                    "holds a metrics.jsonl (e.g. results/runs, the pinned runs), the same curves as clars train "
+                    "--tensorboard; then: tensorboard --logdir RUNS. Needs the tensorboard extra.")
+    p.add_argument("runs", metavar="RUNS", help="a run folder, or a folder of run folders (searched recursively)")
+    p.add_argument("--every", type=int, default=EVERY, metavar="STEPS",
+                   help="environment steps between points (default %(default)s)")
+    p.set_defaults(func=cmd_tensorboard)
 
     p = sub.add_parser("evaluate", help="greedy evaluation of a trained run on a map's tasks")
     p.add_argument("--checkpoint", required=True, help="run folder holding model.safetensors and summary.json")

@@ -29,6 +29,10 @@ from clars.mapfile import load_map, map_path
 from clars.nets import build_labels
 
 METRICS, SUMMARY, MODEL, CHECKPOINT = "metrics.jsonl", "summary.json", "model.safetensors", "checkpoint.pt"
+# Called as hook(run_dir, record) after each metrics line is logged: how `clars train --tensorboard`
+# (clars.tensorboard.live) sees a run's lines as they come, the method files unchanged. Empty
+# unless a caller adds one; a hook only reads.
+LOG_HOOKS: list = []
 
 
 class TrainingError(ClarsError):
@@ -399,6 +403,8 @@ class RunDir:
         line = json.dumps(record, sort_keys=True) + "\n"
         self._log_file().write(line)
         self.lines.append(line)
+        for hook in LOG_HOOKS:
+            hook(self, record)
 
     def start_progress(self, total: int, initial: int, desc: str):
         self.progress = tqdm(total=total, initial=initial, desc=desc, unit="step", disable=not sys.stderr.isatty())

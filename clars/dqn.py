@@ -9,7 +9,9 @@ environment steps, with the target network θ⁻ copied from θ every ``target_u
 gradient steps (`clars.learner`).
 
 The reward-shaping baselines (IDDQN, Count-based DQN, EPPE-DQN) are this loop with a ``shaping``
-object that adds their term to the reward of each stored transition.
+object that adds their term to the reward of each stored transition; DQN with hindsight experience
+replay (``her_dqn``) is this loop with a ``relabelling`` object that stores more transitions made
+from each finished episode.
 """
 
 from __future__ import annotations
@@ -63,10 +65,25 @@ class NoShaping:
         """Nothing to restore: plain DQN has no shaping state."""
 
 
-def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: type = None) -> dict:
+class NoRelabelling:
+    """Plain DQN stores each finished episode's own transitions and nothing more. The interface of
+    a relabelling (`clars.her_dqn`): ``transitions(episode)`` gives the replay batches to store
+    besides the episode's own, drawing any randomness from the run's generator (which checkpoints
+    keep)."""
+
+    def __init__(self, stage, cfg: dict, rng: np.random.Generator):
+        """A relabelling sees the training map, the config and the run's generator; plain DQN needs none."""
+
+    def transitions(self, episode) -> list[dict]:
+        return []
+
+
+def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: type = None,
+          relabelling: type = None) -> dict:
     rng = seeded(seed)
     stages = load_stages([cfg["train_map"]], cfg["grid_size"])
     shaping = (shaping or NoShaping)(stages[0], cfg)
+    relabelling = (relabelling or NoRelabelling)(stages[0], cfg, rng)
     device = training_device(cfg)
 
     learner = QLearner(cfg, device)
@@ -86,6 +103,8 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
         for ep in finished:
             reward = ep.reward + shaping.reward(ep)
             buffer.add(ep.transitions(reward, cfg["gamma"], cfg["n_step"]))
+            for more in relabelling.transitions(ep):
+                buffer.add(more)
             clock.episode += 1
             extra = shaping.after_episode(ep) | progress_eval(learner.q_net, stages[0], cfg, clock, timers)
             if (lr := shaping.learning_rate()) is not None:

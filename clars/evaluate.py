@@ -24,6 +24,7 @@ from clars.errors import ClarsError
 from clars.mapfile import MAPS_DIR, load_map, map_path, read_tasks, tasks_path
 from clars.nets import GridCNN, build_labels
 from clars.oracle import shortest_path_length
+from clars.rewards import QFeatureReward
 
 
 @dataclass
@@ -191,13 +192,25 @@ def load_policy(checkpoint_dir) -> tuple[GridCNN, dict]:
     return _network(path, tensors, "q", _grid_size(path, metadata), bound=False), summary
 
 
-def load_intrinsic(checkpoint_dir) -> GridCNN | None:
-    """The run's learned intrinsic reward r_η (tanh-bounded, one value per action), or None when
-    the run has none (every method but ARS-DQN and CLARS-DQN with ARS on)."""
+def load_intrinsic(checkpoint_dir) -> torch.nn.Module | None:
+    """The run's learned intrinsic reward (labels → one value per action in [-1, 1]: the r_η
+    network, or the linear head on the Q-network's features of ``ars_reward: q_features``), or
+    None when the run learned none (every method but ARS-DQN and CLARS-DQN with ARS on, and ARS's
+    oracle)."""
     path, tensors, metadata = _read_model(checkpoint_dir)
-    if "r_eta" not in _networks(path, tensors, metadata):
-        return None
-    return _network(path, tensors, "r_eta", _grid_size(path, metadata), bound=True)
+    names = _networks(path, tensors, metadata)
+    size = _grid_size(path, metadata)
+    if "r_eta" in names:
+        return _network(path, tensors, "r_eta", size, bound=True)
+    if "r_head" in names:
+        head = QFeatureReward(_network(path, tensors, "q", size, bound=False))
+        stored = {k.removeprefix("r_head."): v for k, v in tensors.items() if k.startswith("r_head.")}
+        if stored.keys() != head.state_dict().keys():
+            raise CheckpointError(f"{path}: the r_head tensors are {', '.join(sorted(stored))}, "
+                                  f"expected {', '.join(sorted(head.state_dict()))}")
+        head.load_state_dict(stored)
+        return head
+    return None
 
 
 # ---- the map and the tasks to evaluate on -------------------------------------------------------

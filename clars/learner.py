@@ -37,15 +37,21 @@ class Clock:
     def __init__(self, cfg: dict):
         self.cfg = cfg
         self.env_steps = self.grad_steps = self.episode = 0
+        self.explore_from = 0  # the environment step at which the ε schedule (last) started
         self.marks: dict[str, int] = {}  # periodic event → multiples of its period passed so far
 
     @property
     def epsilon(self) -> float:
         """ε falls linearly from ``epsilon_start`` to ``epsilon_end`` over the first
-        ``exploration_fraction`` of the run's environment steps, then stays."""
+        ``exploration_fraction`` of the run's environment steps (counted from ``explore_from``),
+        then stays."""
         cfg = self.cfg
-        progress = min(1.0, self.env_steps / (cfg["exploration_fraction"] * cfg["total_steps"]))
+        progress = min(1.0, (self.env_steps - self.explore_from) / (cfg["exploration_fraction"] * cfg["total_steps"]))
         return cfg["epsilon_start"] + progress * (cfg["epsilon_end"] - cfg["epsilon_start"])
+
+    def restart_exploration(self):
+        """Start the ε schedule over from this step (the curriculum's option on a new map)."""
+        self.explore_from = self.env_steps
 
     @property
     def progress(self) -> float:
@@ -74,10 +80,11 @@ class Clock:
 
     def state_dict(self) -> dict:
         return {"env_steps": self.env_steps, "grad_steps": self.grad_steps, "episode": self.episode,
-                "marks": dict(self.marks)}
+                "explore_from": self.explore_from, "marks": dict(self.marks)}
 
     def load_state_dict(self, state: dict):
-        self.env_steps, self.grad_steps, self.episode = (int(state[k]) for k in ("env_steps", "grad_steps", "episode"))
+        self.env_steps, self.grad_steps, self.episode, self.explore_from = (
+            int(state[k]) for k in ("env_steps", "grad_steps", "episode", "explore_from"))
         self.marks = {k: int(v) for k, v in state["marks"].items()}
 
 

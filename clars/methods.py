@@ -4,6 +4,9 @@ pipeline read. Imports nothing heavy (Snakemake loads it on every invocation).""
 METHODS = {"dqn": "DQN", "iddqn": "IDDQN", "eppe_dqn": "EPPE-DQN", "count_dqn": "Count-based DQN",
            "clars_dqn": "CLARS-DQN"}
 BASELINES = ("dqn", "iddqn", "eppe_dqn", "count_dqn")
+# Reference methods the paper does not have: `clars train` runs them, but the pipeline, the tables
+# and the benchmark read METHODS only, and no pinned run is one of them.
+REFERENCE_METHODS = {"her_dqn": "DQN + HER (not in the paper)"}
 CLARS_PARTS = ("ars", "per", "cl")  # the parts of CLARS-DQN an ablation can switch off
 
 # Keys only the workflow reads (its seeds, layouts, report settings): no run reads them, so changing
@@ -12,19 +15,26 @@ PIPELINE_KEYS = ("seeds", "sensitivity_weights", "eval_layouts", "rollout_episod
                  "smoothing_window", "results_dir", "figures_dir")
 
 # The config keys that only one method reads (workflow/config.yaml's method sections), and those
-# CLARS-DQN reads only while a part is on; every other training key is shared by all five. A run is
+# CLARS-DQN reads only while a part is on; every other training key is shared by every method. A run is
 # stale only when a key it reads changes, so tuning ARS retrains neither DQN nor CLARS-DQN without
 # ARS (tests/test_training.py checks that the other keys change nothing).
 PART_KEYS = {
-    "ars": ("ars_weight", "ars_learning_rate", "critic_learning_rate", "ars_update_every", "ars_window", "tau_min"),
+    "ars": ("ars_weight", "ars_learning_rate", "critic_learning_rate", "ars_update_every", "ars_window", "tau_min",
+            "ars_reward", "ars_after_exploration"),
     "per": ("per_alpha", "per_beta_start", "per_eps"),
-    "cl": ("curriculum_stages", "curriculum_eval_every", "curriculum_eval_tasks", "curriculum_threshold"),
+    "cl": ("curriculum_stages", "curriculum_eval_every", "curriculum_eval_tasks", "curriculum_threshold",
+           "curriculum_restart_exploration"),
 }
+
+# Keys added after runs that are still pinned were trained, with the value that reproduces what
+# those runs did without them: a summary that lacks such a key was trained with that value.
+ADDED_KEYS = {"ars_reward": "network", "ars_after_exploration": False, "curriculum_restart_exploration": False}
 OWN_KEYS = {
     "iddqn": ("iddqn_weight",),
     "eppe_dqn": ("eppe_weight", "eppe_adapt_every", "eppe_adapt_rate"),
     "count_dqn": ("count_beta",),
     "clars_dqn": tuple(key for part in CLARS_PARTS for key in PART_KEYS[part]),
+    "her_dqn": ("her_strategy", "her_k", "her_reward", "her_collisions"),
 }
 
 

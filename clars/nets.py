@@ -38,10 +38,14 @@ class GridCNN(nn.Module):
         n_features = 32 * ((height + 1) // 2) * ((width + 1) // 2)
         self.head = nn.Sequential(nn.Linear(n_features, hidden), nn.ReLU(), nn.Linear(hidden, n_out))
 
+    def hidden(self, labels: torch.Tensor) -> torch.Tensor:
+        """``labels``: (B, H, W) integer label matrices → (B, hidden), the last layer's input."""
+        x = (labels.unsqueeze(1) == self.codes).float()
+        return self.head[:-1](self.features(x))
+
     def forward(self, labels: torch.Tensor) -> torch.Tensor:
         """``labels``: (B, H, W) integer label matrices → (B, n_out)."""
-        x = (labels.unsqueeze(1) == self.codes).float()
-        out = self.head(self.features(x))
+        out = self.head[-1](self.hidden(labels))
         return torch.tanh(out) if self.bound else out
 
 

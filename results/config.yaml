@@ -32,6 +32,8 @@ critic_learning_rate: 0.0005
 ars_update_every: 8
 ars_window: 4096
 tau_min: 0.05
+ars_reward: network
+ars_after_exploration: false
 per_alpha: 0.6
 per_beta_start: 0.4
 per_eps: 1.0e-05
@@ -39,11 +41,16 @@ curriculum_stages: [blank, rectangular, fishbone]
 curriculum_eval_every: 2000
 curriculum_eval_tasks: 100
 curriculum_threshold: 0.8
+curriculum_restart_exploration: false
 iddqn_weight: 0.1
 count_beta: 0.01
 eppe_weight: 0.1
 eppe_adapt_every: 50
 eppe_adapt_rate: 0.5
+her_strategy: future
+her_k: 4
+her_reward: environment
+her_collisions: keep
 seeds: [0, 1, 2]
 sensitivity_weights: [0.1, 0.3, 0.5]
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]

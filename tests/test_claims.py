@@ -14,6 +14,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "workflow" / "scripts"))
 
+import analysis  # noqa: E402
 import claims  # noqa: E402
 import pipeline  # noqa: E402
 import stats  # noqa: E402
@@ -146,9 +147,11 @@ def make_results(root: Path, cfg: dict, curriculum_done: bool = True, noise: flo
                               "success": False, "wall": {"total": e * 0.1}}
                     if run.has_ars:
                         record["w_r_in"] = 0.01 * (1 + 0.1 * rng.standard_normal())
+                        record["w_r_spread"] = 0.003
                     if steps % cfg["eval_every"] == 0:
                         rate = q * progress if solved else 0.05
-                        record["greedy_success_rate"] = float(np.clip(rate + 0.03 * rng.standard_normal(), 0, 1))
+                        # little noise: the curves are flat over their last fifth, as CLAIMS.md's gate asks
+                        record["greedy_success_rate"] = float(np.clip(rate + 0.005 * rng.standard_normal(), 0, 1))
                     f.write(json.dumps(record) + "\n")
             wall = {"network": 2.0, "ars": 1.0 if run.has_ars else 0.0, "other": 5.0}
             wall["total"] = sum(wall.values())
@@ -229,7 +232,8 @@ def test_claims_on_designed_results(synthetic):
     assert by_row["T4-time"].verdict == R and by_row["T4-time"].estimate.mean == pytest.approx(25.0)
     assert [x.name for x in by_row["T4-time"].readings] == ["per 1000 env steps", "per 100 episodes"]
     assert by_claim["T4-baselines"].verdict == R
-    assert by_row["T5-ARS"].verdict == R and by_row["T5-DQN"].verdict == R and by_row["T5-other"].verdict == R
+    assert by_row["T5-ARS"].verdict == R and by_claim["T5-split"].verdict == INC  # two of its three rows untested
+    assert by_row["T5-DQN"].verdict == NT and by_row["T5-other"].cause == "implementation-specific"
     # never judged: a hypothesis, a machine-specific number, an unmeasured one
     assert {by_claim[i].verdict for i in ("S4.1-wR", "T5-absolute", "S4.1-inference")} == {NT}
     assert all(c.quote and c.rows for c in by_claim.values())
@@ -280,6 +284,9 @@ def test_a_run_that_never_reaches_the_target_counts_as_its_length(tmp_path):
     _, by_row = found(root, cfg)
     # a lower bound for the slower configuration can only understate CLARS-DQN's lead: decided
     assert by_row["F4c-CL-efficiency"].verdict == R
+    # and the difference is shown as the bound it is, not as an interval
+    reading = by_row["F4c-CL-efficiency"].readings[0]
+    assert reading.bound == "≥" and claims.measured(reading).startswith("≥ ") and "[" not in claims.measured(reading)
 
 
 def test_cost_claims_without_a_controlled_benchmark_are_not_tested(tmp_path):
@@ -341,3 +348,57 @@ def test_claims_do_not_read_the_episode_budget(synthetic, tmp_path):
     assert "episodes" not in cfg  # the env-step config; a stale key would fail loudly here
     claims.write_claims(root, root / "config.yaml", tmp_path / "c.md", tmp_path / "c.csv")
     assert f"{cfg['total_steps']:,} environment steps per run" in (tmp_path / "c.md").read_text()
+
+
+def test_late_slope_is_the_change_across_the_last_fifth_with_each_seed_its_own_level():
+    steps = np.arange(0, 100001, 4000)
+    rising = [(steps, 0.1 * k + 0.5 * steps / 100000) for k in range(3)]  # +0.1 per 20000 steps, any level
+    slope = analysis.late_slope(rising, 100000)
+    assert slope.change == pytest.approx(0.1) and slope.lo == pytest.approx(0.1) and slope.verdict == "still learning"
+    rng = np.random.default_rng(0)
+    flat = [(steps, 0.9 + 0.01 * rng.standard_normal(len(steps))) for _ in range(5)]
+    assert analysis.late_slope(flat, 100000).verdict == "flat"
+    assert np.isnan(analysis.late_slope([(steps[:20], steps[:20] * 0.0)], 100000).change)  # no late evaluations
+
+
+def test_a_configuration_still_learning_decides_no_final_level(tmp_path):
+    cfg = small_config()
+    root = make_results(tmp_path / "r", cfg)
+    for seed in cfg["seeds"]:  # CLARS-DQN's greedy SR still climbs steeply over its last fifth
+        path = root / "runs" / "clars_dqn" / f"seed{seed}" / "metrics.jsonl"
+        lines = [json.loads(line) for line in path.read_text().splitlines()]
+        for record in lines:
+            if "greedy_success_rate" in record and record["env_steps"] > 0.8 * cfg["total_steps"]:
+                record["greedy_success_rate"] -= 2.0 * (cfg["total_steps"] - record["env_steps"]) / cfg["total_steps"]
+        path.write_text("".join(json.dumps(r) + "\n" for r in lines))
+    _, by_row = found(root, cfg)
+    for row in ("T2-SR", "F2-final-dqn", "F2-optimum", "T3-SR"):
+        assert by_row[row].verdict == INC and by_row[row].reason.startswith("still learning: CLARS-DQN"), row
+    assert by_row["F3-IDDQN-w0.3"].verdict == R  # rows about other configurations are still decided
+
+
+def test_an_undecided_equivalence_says_how_many_seeds_would_decide_it(synthetic):
+    root, cfg = synthetic
+    claims_ = claims.Claims(Results(root, cfg))
+    delta = claims_.delta
+    a, b = np.array([0.0, 0.1, 0.2]), np.array([0.05, 0.15, 0.0])  # difference ≈ 0.03, spread ~0.1 per seed
+    text = claims_.seeds_to_decide(a, b)
+    n = int(text.split(" seeds")[0].split()[-1])
+    # at n seeds the 90% interval of the same difference and spread fits inside ±δ, at n − 1 it does not
+    half = lambda k: stats.t_quantile(0.95, 2 * (k - 1)) * np.sqrt((a.var(ddof=1) + b.var(ddof=1)) / k)  # noqa: E731
+    gap = abs(a.mean() - b.mean())
+    assert gap + half(n) <= delta < gap + half(n - 1)
+    assert "outside ±δ itself" in claims_.seeds_to_decide(a + 2 * delta, b)
+
+
+def test_every_ars_claim_says_whether_ars_was_active(synthetic, tmp_path):
+    root, cfg = synthetic
+    by_claim, _ = found(root, cfg)
+    for claim in claims.ARS_CLAIMS:
+        assert "CLARS-DQN 0.0030" in by_claim[claim].note and "λ3 = 0.01" in by_claim[claim].note, claim
+    assert "Was ARS active" not in by_claim["T2"].note
+    older = make_results(tmp_path / "r", cfg)  # runs that did not log the spread
+    for path in (older / "runs").glob("*/seed*/metrics.jsonl"):
+        path.write_text(path.read_text().replace(', "w_r_spread": 0.003', ""))
+    by_claim, _ = found(older, cfg)
+    assert "predate the r_η spread" in by_claim["F3-ARS"].note

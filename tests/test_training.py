@@ -11,14 +11,16 @@ import safetensors.torch
 import torch
 
 from clars import clars_dqn, dqn, learner
-from clars.clars_dqn import ARS, Switches, behaviour_centred, critic_loss, intrinsic_reward_network, meta_gradient_loss
+from clars.clars_dqn import ARS, Switches, behaviour_centred, critic_loss, meta_gradient_loss
 from clars.common import METRICS, SUMMARY, Episode, RunDir, Stage, TrainingError, safetensors_bytes
 from clars.config import load_config
 from clars.curriculum import Curriculum
 from clars.layouts import make_tasks
 from clars.learner import Clock, n_step_returns
 from clars.mapfile import write_map, write_tasks
-from clars.methods import CLARS_PARTS, METHODS, OWN_KEYS, PIPELINE_KEYS, keys_not_read
+from clars.methods import CLARS_PARTS, METHODS, OWN_KEYS, PIPELINE_KEYS, REFERENCE_METHODS, keys_not_read
+from clars.nets import GridCNN
+from clars.rewards import cnn_reward
 
 TINY = ["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8", "train_frequency=4",
         "final_eval_tasks=10", "eval_tasks=10", "eval_every=40", "checkpoint_every=32", "curriculum_eval_every=24",
@@ -90,7 +92,7 @@ def test_meta_gradient_equals_the_closed_form_of_equation_13():
 
 def test_a_higher_advantage_raises_that_actions_intrinsic_reward():
     torch.manual_seed(0)
-    r_eta = intrinsic_reward_network(5)
+    r_eta = cnn_reward(5)
     obs = torch.zeros(16, 5, 5, dtype=torch.int8)
     obs[torch.arange(16), torch.arange(16) % 5, 2] = 2  # agents in column 2, goal in a corner
     obs[:, 0, 0] = 3
@@ -130,7 +132,7 @@ def test_the_stored_intrinsic_reward_has_zero_mean_under_the_behaviour_policy():
 
 def test_w_r_in_reaches_the_q_target():
     cfg = load_config(overrides=TINY)
-    ars = ARS(cfg, "cpu")
+    ars = ARS(cfg, "cpu", GridCNN(5, 5, 4), Clock(cfg))
     episode = Episode(map_id=0, goal=np.array([0, 0]), agent=np.zeros((3, 2), np.int16), action=np.zeros(3, np.int64),
                       reward=np.array([-0.01, -0.01, 1.0], np.float32), next_agent=np.zeros((3, 2), np.int16),
                       terminated=True, success=True, extras={"r_in": np.array([0.2, -0.4, 0.6], np.float32)})
@@ -253,9 +255,11 @@ def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path
 # Valid values, each unlike the default, for every key that only one method reads.
 OTHER_VALUES = {"iddqn_weight": 0.4, "eppe_weight": 0.3, "eppe_adapt_every": 3, "eppe_adapt_rate": 0.2,
                 "count_beta": 0.2, "ars_weight": 0.5, "ars_learning_rate": 0.01, "critic_learning_rate": 0.01,
-                "ars_update_every": 1, "ars_window": 32, "tau_min": 0.3, "per_alpha": 0.9, "per_beta_start": 0.1,
+                "ars_update_every": 1, "ars_window": 32, "tau_min": 0.3, "ars_reward": "oracle",
+                "ars_after_exploration": True, "per_alpha": 0.9, "per_beta_start": 0.1,
                 "per_eps": 0.1, "curriculum_stages": ["blank", "fishbone"], "curriculum_eval_every": 8,
-                "curriculum_eval_tasks": 3, "curriculum_threshold": 0.0,
+                "curriculum_eval_tasks": 3, "curriculum_threshold": 0.0, "curriculum_restart_exploration": True,
+                "her_strategy": "episode", "her_k": 2, "her_reward": "reward_only", "her_collisions": "relabel",
                 "seeds": [5], "sensitivity_weights": [0.2], "eval_layouts": ["leaf"], "rollout_episodes": 2,
                 "bootstrap_samples": 10, "smoothing_window": 3, "results_dir": "elsewhere", "figures_dir": "elsewhere"}
 
@@ -264,7 +268,8 @@ def test_other_value_table_covers_every_key_a_run_may_not_read():
     assert set(OTHER_VALUES) == {*PIPELINE_KEYS, *(key for keys in OWN_KEYS.values() for key in keys)}
 
 
-@pytest.mark.parametrize(("method", "off"), [*((m, ()) for m in METHODS), *(("clars_dqn", (p,)) for p in CLARS_PARTS)])
+@pytest.mark.parametrize(("method", "off"), [*((m, ()) for m in (*METHODS, *REFERENCE_METHODS)),
+                                             *(("clars_dqn", (p,)) for p in CLARS_PARTS)])
 def test_a_run_reads_none_of_the_keys_it_is_said_not_to(tmp_path, method, off):
     """What lets the pipeline keep a run when only a workflow key, a key of another method or of a
     switched-off part changes (clars.methods.keys_not_read)."""

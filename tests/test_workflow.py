@@ -7,6 +7,7 @@ import copy
 import csv
 import json
 import re
+import os
 import subprocess
 import sys
 import warnings
@@ -36,7 +37,7 @@ BASE = pipeline.read_yaml(REPO / "workflow" / "config.yaml")
 
 def small_config(**changes) -> dict:
     cfg = copy.deepcopy(BASE)
-    cfg.update(total_steps=800, eval_every=200, seeds=[0, 1, 2], bootstrap_samples=300, smoothing_window=10)
+    cfg.update(total_steps=800, eval_every=40, seeds=[0, 1, 2], bootstrap_samples=300, smoothing_window=10)
     cfg.update(changes)
     return cfg
 
@@ -94,7 +95,8 @@ def make_results(root: Path, cfg: dict, noise: float = 0.01) -> Path:
                         record["w_r_in"] = 0.01 * (1 + 0.1 * rng.standard_normal())
                     if steps[e] // cfg["eval_every"] > evaluated:
                         evaluated = steps[e] // cfg["eval_every"]
-                        record["greedy_success_rate"] = round(float(q * progress[e]), 6)
+                        # flat over the second half, as the returns: CLAIMS.md decides final levels of flat curves
+                        record["greedy_success_rate"] = round(float(q * min(1.0, 2 * progress[e])), 6)
                     f.write(json.dumps(record) + "\n")
             wall = {"network": 2.0, "ars": 1.0 if run.has_ars else 0.0, "other": 5.0}
             wall["total"] = sum(wall.values()) * (1 + noise * rng.standard_normal())
@@ -192,7 +194,16 @@ def test_mean_ci_of_equal_values_is_the_point_and_of_one_seed_has_no_interval():
     assert (est.lo, est.mean, est.hi) == pytest.approx((0.7, 0.7, 0.7))  # no seed varied: no width
     one = mean_ci([0.7])
     assert one.mean == 0.7 and np.isnan(one.lo) and np.isnan(one.hi)
-    assert tables.cell_text(one, tables.SR) == "70.0"  # the mean alone
+    sr, apl, spl = tables.path_columns(80)
+    assert tables.cell_text(one, sr) == "70.0"  # the mean alone
+
+
+def test_an_interval_is_cut_to_the_values_the_quantity_can_take():
+    sr, apl, spl = tables.path_columns(80)
+    assert tables.cell_text(Estimate(0.949, 0.890, 1.008, (0.9, 0.95, 1.0)), sr) == "94.9 [89.0, 100.0]"
+    assert tables.cell_text(Estimate(0.047, -0.024, 0.118, (0.0, 0.04, 0.1)), sr) == "4.7 [0.0, 11.8]"
+    assert tables.cell_text(Estimate(77.2, 72.9, 81.5, (75.0, 77.0, 79.6)), apl) == "77.2 [72.9, 80.0]"
+    assert tables.cell_text(Estimate(0.949, 0.890, 1.008, (0.9, 0.95, 1.0)), spl) == "0.949 [0.890, 1.000]"
 
 
 def test_moving_average_is_trailing():
@@ -296,6 +307,7 @@ def test_claims_against_the_paper_are_not_reproduced(tmp_path):
     by_claim, by_row = {c.id: c for c in built}, {r.id: r for r in claims.rows(built)}
     assert by_row["T2-SR"].verdict == NR and by_row["T3-APL"].verdict == NR
     assert by_claim["T2"].verdict == NR and by_claim["T3"].verdict == NR
+    assert claims.why(by_claim["T2"]) == "not reproduced by T2-SR, T2-APL"  # every verdict says why
 
 
 def test_one_seed_is_always_inconclusive(tmp_path):
@@ -401,7 +413,9 @@ def test_curve_figures(synthetic, name):
         colour = {label: to_hex(h.get_color()) for h, label in zip(handles, labels, strict=True)}
         assert [label for label in labels if not label.startswith("curriculum:")] == [label for label, _ in runs]
         pieces = curve_pieces(ax)
-        assert len(pieces) == len(runs) and len(ax.collections) == len(runs)  # a curve and a band per run
+        # a curve and a band per run (a curriculum run's band in pieces, one per map its seeds share)
+        band_colours = {to_hex(band.get_facecolor()[0], keep_alpha=False) for band in ax.collections}
+        assert len(pieces) == len(runs) and band_colours == {colour[label] for label, _ in runs}
         for label, run in runs:
             lines = sorted(pieces[colour[label]], key=lambda line: line.get_xdata()[0])
             x = np.concatenate([line.get_xdata() for line in lines])
@@ -467,6 +481,13 @@ def test_curves_of_unequal_episode_counts_meet_on_a_step_grid():
     assert not np.allclose(many["v"][:4], few["v"])
 
 
+def test_a_moving_average_never_spans_two_curriculum_maps():
+    columns = {"env_steps": np.arange(1.0, 7.0), "stage": np.array([1, 1, 1, 2, 2, 2.0]),
+               "v": np.array([1.0, 1, 1, 0, 0, 0])}
+    steps, values = figures.episode_curve(columns, "v", window=3)
+    assert values.tolist() == [1, 1, 1, 0, 0, 0]  # the first episodes on the new map are not averaged with the old
+
+
 def test_episode_curve_smooths_over_episodes_and_skips_episodes_without_the_value():
     columns = {"env_steps": np.array([1.0, 2, 3, 4, 5]), "v": np.array([1.0, np.nan, 3, 5, np.nan])}
     steps, values = figures.episode_curve(columns, "v", window=2)
@@ -481,12 +502,12 @@ def test_a_run_without_greedy_evaluations_is_named(tmp_path):
         figures.fig_greedy_success(Results(root, cfg))
 
 
-def test_curriculum_stage_of_each_grid_step_is_the_easiest_any_seed_is_on():
+def test_the_curriculum_stage_of_each_seed_at_each_grid_step():
     changes = [np.array([100, 200]), np.array([150])]  # seed 1 never reaches stage 3
     grid = np.array([50, 100, 120, 160, 210, 300])
     # at step 100 the episode that ended there was still on stage 1
-    assert figures.easiest_stage(changes, grid).tolist() == [0, 0, 0, 1, 1, 1]
-    assert figures.easiest_stage([np.array([], int)], grid).tolist() == [0] * 6
+    assert figures.seed_stages(changes, grid).tolist() == [[0, 0, 1, 1, 2, 2], [0, 0, 0, 1, 1, 1]]
+    assert figures.seed_stages([np.array([], int)], grid).tolist() == [[0] * 6]
     assert figures.segments(np.array([0, 0, 1, 1, 2])) == [(0, slice(0, 3)), (1, slice(2, 5)), (2, slice(4, 5))]
 
 
@@ -505,7 +526,17 @@ def test_a_curriculum_curve_is_drawn_by_stage(synthetic):
     blue = [line for line in ax.get_lines() if line.get_color() == "blue" and len(line.get_xdata())]
     assert [line.get_linestyle() for line in blue] == ["-"]  # no curriculum: one solid curve
     labels = ax.get_legend_handles_labels()[1]
-    assert "curriculum: some seed still on blank" in labels and "curriculum: a seed's stage change" in labels
+    assert "curriculum: on blank" in labels and "curriculum: a seed's stage change" in labels
+    # the seeds change maps at different steps: there each seed is drawn alone, thin, and no band spans it
+    thin = [line for line in drawn if line.get_linewidth() < 1]
+    assert thin and any(label.startswith("curriculum: one seed each") for label in labels)
+    red_bands = [band for band in ax.collections if to_hex(band.get_facecolor()[0], keep_alpha=False) == "#ff0000"]
+    for line in thin:
+        x = line.get_xdata()
+        inside = (x[1:-1] if len(x) > 2 else x[:0])  # its ends touch the neighbouring stretches
+        for band in red_bands:
+            xs = band.get_paths()[0].vertices[:, 0]
+            assert not np.any((inside > xs.min()) & (inside < xs.max()))
     assert ax.get_xlabel().startswith("environment steps")
     figures.plt.close(fig)
 
@@ -738,14 +769,30 @@ def test_shortest_path_moves_are_the_moves_that_shorten_the_way_round_a_wall():
 def test_the_studys_variants_patch_the_function_they_name(monkeypatch):
     import learning_study
 
-    import clars.clars_dqn
     import clars.learner
+    import clars.rewards
 
     monkeypatch.setattr(clars.learner, "td_penalty", clars.learner.td_penalty)  # undone after the test
-    monkeypatch.setattr(clars.clars_dqn, "intrinsic_reward_network", clars.clars_dqn.intrinsic_reward_network)
+    monkeypatch.setattr(clars.rewards, "cnn_reward", clars.rewards.cnn_reward)
     assert clars.learner.td_penalty(torch.tensor([0.5, -2.0])).tolist() == [0.25, 4.0]
-    assert not clars.clars_dqn.intrinsic_reward_network(16).head[-1].weight.any()
+    assert not clars.rewards.intrinsic_reward("network", 16, None).head[-1].weight.any()
     learning_study.VARIANTS["huber"]()
     learning_study.VARIANTS["eta_default_init"]()
     assert clars.learner.td_penalty(torch.tensor([0.5, -2.0])).tolist() == [0.125, 1.5]  # ½x² inside ±1, |x| − ½ out
-    assert clars.clars_dqn.intrinsic_reward_network(16).head[-1].weight.abs().min() > 0
+    assert clars.rewards.intrinsic_reward("network", 16, None).head[-1].weight.abs().min() > 0
+
+
+@pytest.mark.parametrize("name", ["fig_intrinsic_reward", "fig_trajectories"])
+def test_a_figure_from_networks_has_the_same_bytes_whatever_the_cpus_float_kernels(tmp_path, name):
+    """The pinned figures that run networks are re-derived on any CPU by a fresh clone's README
+    command. oneDNN restricted to SSE4.1 changes a forward pass's last bits here, as another CPU's
+    kernels do; the figure's bytes must not change."""
+    made = {}
+    for isa in ("DEFAULT", "SSE41"):
+        out = tmp_path / isa
+        env = {**os.environ, "ONEDNN_MAX_CPU_ISA": isa}
+        subprocess.run([sys.executable, str(REPO / "workflow" / "scripts" / "figures.py"), name, "--results",
+                        str(REPO / "results"), "--config", str(REPO / "results" / "config.yaml"), "--out", str(out)],
+                       check=True, env=env, cwd=REPO, capture_output=True)
+        made[isa] = {ext: (out / f"{name}.{ext}").read_bytes() for ext in ("png", "pdf")}
+    assert made["SSE41"] == made["DEFAULT"]

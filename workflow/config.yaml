@@ -37,7 +37,7 @@ eval_every: 4000           # ours: environment steps between greedy evaluations 
 eval_tasks: 100            # ours: the first 100 of the training map's fixed tasks (~0.3 s an evaluation, not counted as training time)
 train_map: fishbone        # paper section 4: the baselines (and the last curriculum stage) train on fishbone
 
-# The ARS, PER, curriculum and baselines sections hold keys that one method reads (clars/methods.py
+# The ARS, PER, curriculum, baselines and HER sections hold keys that one method reads (clars/methods.py
 # OWN_KEYS): changing one makes only that method's runs stale.
 
 # ---- ARS, adaptive reward shaping (sections 3.1, 3.2; ExploRS, Devidze et al. 2022) ----
@@ -47,6 +47,8 @@ critic_learning_rate: 0.0005  # ours: same as the Q-network
 ars_update_every: 8        # ours: N_r as Q gradient steps per η (and critic) step; section 3.4 updates η less often than Q
 ars_window: 4096           # ref: ExploRS updates η on recent on-policy data; ours: (13) and (16) sample the last 4096 stored transitions
 tau_min: 0.05              # ours: floor of the softmax temperature τ = ε (section 3.1), ε's own final value
+ars_reward: network        # paper section 3.1: r_η is a network (the shared CNN); q_features and oracle are the learning study's candidates (learning.md item 15)
+ars_after_exploration: false  # ours: η learns and shapes from the start; true waits until ε first reaches its floor, as ExploRS switches its learned reward on late (learning.md item 15)
 
 # ---- PER, prioritized replay (section 3.2; Schaul et al. 2016) ----
 per_alpha: 0.6             # ref: Schaul et al. 2016, proportional variant
@@ -58,6 +60,7 @@ curriculum_stages: [blank, rectangular, fishbone]  # paper section 4
 curriculum_eval_every: 2000  # ours: N_e of Algorithm 1 in environment steps (not episodes), between stage evaluations
 curriculum_eval_tasks: 100  # paper Algorithm 1: 100 random test cases
 curriculum_threshold: 0.8   # paper section 3.3: 80% success
+curriculum_restart_exploration: false  # ours: ε keeps its one schedule across stage changes; true restarts it on each new map (learning.md item 16)
 
 # ---- baselines ----
 iddqn_weight: 0.1          # paper section 4.1: w ∈ {0.1, 0.3, 0.5}; ours: 0.1 default, as for ARS
@@ -65,6 +68,12 @@ count_beta: 0.01           # ours: β of β/√N(s) equal to λ3: a larger bonus
 eppe_weight: 0.1           # ours: total weight of EPPE's reward components, the same scale as w
 eppe_adapt_every: 50       # ours: episodes between EPPE weight and learning-rate adaptations
 eppe_adapt_rate: 0.5       # ours: step size of the multiplicative weight update
+
+# ---- HER, hindsight experience replay (her_dqn: a reference method, not in the paper; Andrychowicz et al. 2017) ----
+her_strategy: future       # ref: Andrychowicz et al. 2017 (section 4.5): a relabelled goal is a cell the agent reached later in the same episode, their best strategy; episode draws from the whole episode
+her_k: 4                   # ref: Andrychowicz et al. 2017: k = 4 relabelled goals per stored transition; at the same buffer_size the replay then spans about a fifth of DQN's environment steps
+her_reward: environment    # ours: a relabelled step's reward and end are clars.env._transition's for the new goal, reaching it ends the episode as in the task; reward_only keeps the real episode's end (SB3's HerReplayBuffer) and would bootstrap from the agent standing on its goal, a state the task never has
+her_collisions: keep       # ours: a collision is stored once, with its real goal: "future" offers it no goal but the cell it stayed in, and its −λ1 and end are the same for every goal; relabel gives it k goals from the cells the episode reached before
 
 # ---- pipeline (workflow/rules) ----
 seeds: [0, 1, 2]                       # ours: 3 seeds per configuration (README explains the intervals)

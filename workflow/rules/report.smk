@@ -148,3 +148,35 @@ rule verify:
     shell:
         "python workflow/scripts/verify.py --results {params.results} --tmp {params.tmp} {params.readme}"
         " 2>&1 | tee {log}"
+
+
+# rliable's aggregates beside Table 3 (workflow/scripts/rliable_report.py): IQM and mean greedy success
+# with stratified-bootstrap intervals, and performance profiles, on the unseen layouts and the training
+# map. Not part of the default target: rliable and what it pulls in (arch, scipy, pandas, statsmodels,
+# seaborn) are the `rliable` extra, not the default install. `snakemake --cores 1 rliable` writes them.
+RLIABLE_FILES = ([f"{R}/tables/{name}.{ext}" for name in pipeline.RLIABLE_TABLES for ext in pipeline.TABLE_FORMATS]
+                 + [f"{F}/{name}.{ext}" for name in pipeline.RLIABLE_FIGURES for ext in pipeline.FIGURE_FORMATS])
+
+
+rule rliable_report:
+    input:
+        scripts("rliable_report", "tables", "figures", "paper", "stats"),
+        config=f"{R}/config.yaml",
+        evals=settled(evals(MAIN.values(), [config["train_map"], *pipeline.unseen_layouts(config)])),
+    output:
+        RLIABLE_FILES,
+    params:
+        results=R,
+        tables=f"{R}/tables",
+        figures=F,
+    log:
+        f"{R}/logs/rliable_report.log",
+    shell:
+        "python workflow/scripts/rliable_report.py --results {params.results} --config {input.config}"
+        " --tables {params.tables} --figures {params.figures} > {log} 2>&1"
+
+
+rule rliable:
+    """The rliable outputs (needs the rliable extra: pip install -e '.[rliable]')."""
+    input:
+        RLIABLE_FILES,

@@ -42,6 +42,8 @@ properties:
   ars_update_every: {$ref: "#/definitions/pos_int"}
   ars_window: {$ref: "#/definitions/pos_int"}
   tau_min: {$ref: "#/definitions/pos_num"}
+  ars_reward: {enum: [network, q_features, oracle]}
+  ars_after_exploration: {type: boolean}
   per_alpha: {$ref: "#/definitions/unit"}
   per_beta_start: {$ref: "#/definitions/unit"}
   per_eps: {$ref: "#/definitions/pos_num"}
@@ -49,11 +51,16 @@ properties:
   curriculum_eval_every: {$ref: "#/definitions/pos_int"}
   curriculum_eval_tasks: {$ref: "#/definitions/pos_int"}
   curriculum_threshold: {$ref: "#/definitions/unit"}
+  curriculum_restart_exploration: {type: boolean}
   iddqn_weight: {$ref: "#/definitions/nonneg_num"}
   count_beta: {$ref: "#/definitions/nonneg_num"}
   eppe_weight: {$ref: "#/definitions/nonneg_num"}
   eppe_adapt_every: {$ref: "#/definitions/pos_int"}
   eppe_adapt_rate: {$ref: "#/definitions/nonneg_num"}
+  her_strategy: {enum: [future, episode]}
+  her_k: {$ref: "#/definitions/pos_int"}
+  her_reward: {enum: [environment, reward_only]}
+  her_collisions: {enum: [keep, relabel]}
   seeds: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/nonneg_int"}}
   sensitivity_weights: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/nonneg_num"}}
   eval_layouts: {type: array, minItems: 1, items: {$ref: "#/definitions/layout"}}
@@ -66,7 +73,8 @@ required: [grid_size, collision_penalty, goal_reward, step_penalty, max_steps, t
   learning_rate, batch_size, buffer_size, learning_starts, train_frequency, n_step, double_dqn,
   target_update_steps, epsilon_start, epsilon_end, exploration_fraction, max_grad_norm, device, checkpoint_every,
   final_eval_tasks, eval_every, eval_tasks, train_map, ars_weight, ars_learning_rate, critic_learning_rate, ars_update_every,
-  ars_window, tau_min, per_alpha, per_beta_start, per_eps, curriculum_stages,
-  curriculum_eval_every, curriculum_eval_tasks, curriculum_threshold, iddqn_weight, count_beta,
-  eppe_weight, eppe_adapt_every, eppe_adapt_rate, seeds, sensitivity_weights, eval_layouts,
+  ars_window, tau_min, ars_reward, ars_after_exploration, per_alpha, per_beta_start, per_eps, curriculum_stages,
+  curriculum_eval_every, curriculum_eval_tasks, curriculum_threshold, curriculum_restart_exploration, iddqn_weight, count_beta,
+  eppe_weight, eppe_adapt_every, eppe_adapt_rate, her_strategy, her_k, her_reward, her_collisions,
+  seeds, sensitivity_weights, eval_layouts,
   rollout_episodes, bootstrap_samples, smoothing_window, results_dir, figures_dir]

@@ -62,6 +62,62 @@ def mean_ci(values, seeds=()) -> Estimate:
     return Estimate(float(mean), float(lo), float(hi), tuple(float(v) for v in values), tuple(seeds))
 
 
+# ---- the convergence criterion: whether a configuration's learning curve has flattened -----------
+# Defined here once; learning.md (the study's probes) and CLAIMS.md (its "still learning" gate) read it.
+LATE_FRACTION = 0.2  # the last fifth of a run's environment steps
+# How far the fitted greedy success rate may move across that last fifth. Not 0.02 per 100000
+# steps: one progress evaluation (100 tasks) has a binomial error of ~0.03-0.05, which leaves a
+# 5-seed interval of a 400000-step run's late change about ±0.03 wide for a truly flat curve.
+FLAT_CHANGE = 0.04
+
+
+@dataclass(frozen=True)
+class Slope:
+    """How much a configuration's greedy success rate moved over the last ``LATE_FRACTION`` of its
+    run (the fitted slope times that stretch), with its 95% interval."""
+
+    change: float
+    lo: float
+    hi: float
+    n_evaluations: int
+    steps: float  # the stretch of environment steps it is measured over
+
+    @property
+    def flattened(self) -> bool:
+        """The interval lies inside ±FLAT_CHANGE: the curve neither rose nor fell by more than that."""
+        return bool(-FLAT_CHANGE <= self.lo and self.hi <= FLAT_CHANGE)
+
+    @property
+    def verdict(self) -> str:
+        if self.flattened:
+            return "flat"
+        return "still learning" if self.lo > 0 else "falling" if self.hi < 0 else "undecided"
+
+
+def late_slope(curves, total_steps: int) -> Slope:
+    """Least squares over every seed's progress evaluations (``curves``: (env_steps, greedy success
+    rate) per seed) in the run's last ``LATE_FRACTION``: one slope, each seed its own intercept, its
+    t interval from the residuals; reported as the change across that stretch. nan with fewer than
+    three evaluations per seed there."""
+    columns, ys, n_seeds, stretch = [], [], len(curves), LATE_FRACTION * total_steps
+    for k, (steps, rate) in enumerate(curves):
+        x, y = np.asarray(steps, np.float64), np.asarray(rate, np.float64)
+        late = x > (1 - LATE_FRACTION) * total_steps
+        if late.sum() < 3:
+            return Slope(float("nan"), float("nan"), float("nan"), 0, stretch)
+        own = np.zeros((late.sum(), n_seeds))
+        own[:, k] = 1.0
+        columns.append(np.column_stack([x[late] / stretch, own]))  # slope = change across the stretch
+        ys.append(y[late])
+    design, y = np.vstack(columns), np.concatenate(ys)
+    coef, *_ = np.linalg.lstsq(design, y, rcond=None)
+    df = len(y) - design.shape[1]
+    residual = y - design @ coef
+    cov = residual @ residual / df * np.linalg.inv(design.T @ design)
+    half = float(stats.t_quantile(0.975, df)) * float(np.sqrt(cov[0, 0]))
+    return Slope(float(coef[0]), float(coef[0] - half), float(coef[0] + half), len(y), stretch)
+
+
 def moving_average(x: np.ndarray, window: int) -> np.ndarray:
     """Trailing mean over the last ``window`` values (fewer at the start), along the last axis."""
     x = np.asarray(x, np.float64)
@@ -97,7 +153,7 @@ class Results:
     """
 
     METRIC_KEYS = ("episode", "env_steps", "stage", "return_ex", "return_total", "length", "success", "w_r_in",
-                   "greedy_success_rate", "curriculum_success_rate")  # the last two only at evaluations
+                   "w_r_spread", "greedy_success_rate", "curriculum_success_rate")  # the last two only at evaluations
 
     def __init__(self, root, config: dict | str | Path):
         self.root = Path(root)
@@ -204,6 +260,26 @@ class Results:
             columns = self.metrics(run_id, seed)
             on_map = columns[key][columns["map"] == train_map]
             return float(np.mean(on_map)) if len(on_map) else float("nan")
+
+        return value
+
+    def late_slope(self, run_id: str) -> Slope:
+        """The configuration's `late_slope` over its seeds: has its curve on the training map flattened?"""
+        curves = []
+        for seed in self.seeds:
+            columns = self.metrics(run_id, seed)
+            evaluated = ~np.isnan(columns["greedy_success_rate"])
+            curves.append((columns["env_steps"][evaluated], columns["greedy_success_rate"][evaluated]))
+        return late_slope(curves, int(self.config["total_steps"]))
+
+    def final_w_r_spread(self):
+        """Per-seed value: mean w·(r_η's spread over the actions) over the last ``smoothing_window``
+        episodes; nan for a run that did not log it (ARS runs made before it was logged)."""
+        window = int(self.config["smoothing_window"])
+
+        def value(run_id, seed):
+            late = self.metrics(run_id, seed)["w_r_spread"][-window:]
+            return float("nan") if np.isnan(late).any() else float(np.mean(late))
 
         return value
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import stats
-from analysis import Estimate, Results, read_benchmark
+from analysis import FLAT_CHANGE, LATE_FRACTION, Estimate, Results, read_benchmark
 from paper import PAPER
 from pipeline import (
     ABLATION_LABELS,
@@ -45,6 +45,9 @@ VERDICTS = (REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE, NOT_TESTED)
 
 MIN_SEEDS = 2  # with one seed a t interval does not exist: no verdict on noise we cannot see
 EQUIVALENCE_MARGIN = 0.1  # δ of "similar" claims, in units of goal_reward (the return of one success)
+# The claims about ARS itself: each says whether ARS was active in the runs it rests on (`ars_activity`).
+ARS_CLAIMS = ("F3-ARS", "F3-robust", "S4.1-wR", "S4.1-rin", "F4a-ARS-most", "F4a-ARS-efficiency", "F4a-ARS-final")
+EQUIVALENCE_LEVEL = 0.90  # two one-sided tests at 5% each: the 90% interval inside the margin
 SOLVED_SR = 0.5  # greedy success rate on the training map that counts as "converged" and as the efficiency target
 NEAR_OPTIMAL_SPL = 0.9  # "close to the global optimum": SPL 1 is every task solved along a shortest path
 MAGNITUDE_FACTOR = 2.0  # a magnitude claim holds within a factor of 2 of the paper's number
@@ -109,8 +112,10 @@ interval [lo, hi] over seeds (see *Intervals*).
 - **Band** (a magnitude, or a bound such as "the majority" or "only 4%"): *reproduced* if the interval
   lies inside the band, *not reproduced* if it lies wholly outside, *inconclusive* otherwise.
   A magnitude's band is [x/{MAGNITUDE_FACTOR:g}, {MAGNITUDE_FACTOR:g}x] around the paper's number x.
-- **Equivalence** ("A and B are similar"): a band ±δ around 0, δ = {EQUIVALENCE_MARGIN} × goal_reward
-  (a tenth of one success's reward).
+- **Equivalence** ("A and B are similar"): two one-sided tests at 5% each, i.e. the
+  {EQUIVALENCE_LEVEL:.0%} interval of the difference inside a band ±δ around 0, δ = {EQUIVALENCE_MARGIN} ×
+  goal_reward (a tenth of one success's reward); an undecided row says how many seeds per
+  configuration would decide it at the measured difference and spread.
 - **Differs** ("A and B differ"): *reproduced* if the interval excludes "no difference"; otherwise
   *inconclusive* (an interval that contains it does not show that they are equal).
 - **Exact** (a deterministic quantity, no interval): *reproduced* if within {EXACT_TOLERANCE:.0%} of the
@@ -132,8 +137,15 @@ A row is *inconclusive*, whatever its interval, when:
 4. **target not reached**: it counts environment steps until a target and a run never reached it.
    Such a run counts as its whole length, a lower bound of its true count, so the bound can only
    favour the configuration claimed slower: *reproduced* needs every run of the configuration
-   claimed faster to reach the target, *not reproduced* every run of the other one (the interval
-   is then approximate).
+   claimed faster to reach the target, *not reproduced* every run of the other one. Where runs of
+   only one side were cut off, the row shows the measured difference as the one-sided bound it is
+   ("≤ x steps" or "≥ x steps"), without an interval;
+5. **still learning**: it compares configurations' end-of-training level (a final return, SR, APL
+   or SPL on any layout) and one of them has not flattened: the change of its greedy SR on the
+   training map across the last {LATE_FRACTION:.0%} of its run (a least-squares line through all
+   seeds' progress evaluations there, each seed its own intercept) has a 95% interval not inside
+   ±{FLAT_CHANGE:g} (`analysis.late_slope`, the criterion learning.md uses too). A level measured
+   while a curve still moves is not the level the method converges to.
 
 Where the paper's unit is ambiguous ("improves the success rate by 12%": percentage points or
 relative?) the row has both readings, each with "paper in CI"; the row is decided only if the
@@ -156,10 +168,11 @@ class Reading:
     unit: str  # pp | % (a signed change) | share (of a whole, %) | return | ratio | steps | s | SPL
     estimate: Estimate
     paper: float | None = None
+    bound: str = ""  # "≤" or "≥": the mean is a one-sided bound (counts cut off at a run's end), not an estimate
 
     @property
     def paper_in_ci(self) -> bool | None:
-        if self.paper is None or math.isnan(self.estimate.lo):
+        if self.paper is None or math.isnan(self.estimate.lo) or self.bound:
             return None
         return self.estimate.lo <= self.paper <= self.estimate.hi
 
@@ -348,9 +361,10 @@ class Claims:
 
     # ---- rows ----
 
-    def gates(self, *, outcome_of=(), converged=(), seeds=None) -> str:
-        """The first reason a row cannot be decided (rules 1-3), or ''. ``outcome_of``: runs whose
-        end-of-training outcome the row measures; ``converged``: runs it calls similar or stable."""
+    def gates(self, *, outcome_of=(), final=(), converged=(), seeds=None) -> str:
+        """The first reason a row cannot be decided (rules 1-5), or ''. ``outcome_of``: runs whose
+        outcome on the training map the row measures; ``final``: runs whose end-of-training level it
+        compares (their curves must have flattened); ``converged``: runs it calls similar or stable."""
         seeds = self.res.seeds if seeds is None else seeds
         if len(seeds) < MIN_SEEDS:
             return f"too few seeds: {len(seeds)} (at least {MIN_SEEDS})"
@@ -365,6 +379,13 @@ class Claims:
             if done < len(seeds):
                 return (f"not converged: {self.label(run)} has greedy SR ≥ {SOLVED_SR:.0%} on {self.train_map} "
                         f"in {done}/{len(seeds)} seeds")
+        for run in dict.fromkeys(final):
+            slope = self.res.late_slope(run.id)
+            if not slope.flattened:
+                cause = "still learning" if slope.verdict == "still learning" else "not shown flat"
+                return (f"{cause}: {self.label(run)}'s greedy SR on {self.train_map} moved "
+                        f"{slope.change:+.3f} [{slope.lo:+.3f}, {slope.hi:+.3f}] over the last {slope.steps:,.0f} "
+                        f"steps of its run, not inside ±{FLAT_CHANGE:g}")
         return ""
 
     def label(self, run) -> str:
@@ -408,7 +429,43 @@ class Claims:
         if verdict != INCONCLUSIVE:
             return Row(id_, statistic, kind, readings, verdict)
         edge = {"direction": "0", "differs": f"{no_difference:g}"}.get(kind, "an edge of the band")
-        return Row(id_, statistic, kind, readings, verdict, f"interval too wide: it contains {edge}")
+        return Row(id_, statistic, kind, readings, verdict,
+                   f"interval too wide: it contains {edge}; {self.lean(kind, readings[0].estimate, bounds, no_difference)}")
+
+    @staticmethod
+    def lean(kind, est: Estimate, bounds, no_difference: float) -> str:
+        """Which way an undecided row's point estimate lies."""
+        if kind == "direction":
+            return "the mean favours the paper" if est.mean > 0 else "the mean goes against the paper"
+        if kind == "differs":
+            return f"the mean is {'above' if est.mean > no_difference else 'below'} {no_difference:g}"
+        inside = bounds[0] <= est.mean <= bounds[1]
+        return "the mean lies inside the band" if inside else "the mean lies outside the band"
+
+    def equivalence_row(self, id_, statistic, run_a, run_b, value, gate) -> Row:
+        """"A and B are similar", by two one-sided tests at 5% each: the 90% interval of mean(A) −
+        mean(B) inside ±δ. Undecided, the row says how many seeds per configuration would decide it
+        if the difference and the spread stayed as measured."""
+        a, b = self.values(run_a, value), self.values(run_b, value)
+        if np.isnan(a).any() or np.isnan(b).any():
+            est = NAN
+        else:
+            est = estimate(*stats.linear_combination([a, b], [1.0, -1.0], level=EQUIVALENCE_LEVEL))
+        row = self.row(id_, f"{statistic}, 90% interval within ±δ = {self.delta:g} (two one-sided tests)",
+                       "equivalence", [Reading("", "return", est)], gate, (-self.delta, self.delta))
+        if row.verdict == INCONCLUSIVE and row.reason.startswith("interval too wide"):
+            row.reason += "; " + self.seeds_to_decide(a, b)
+        return row
+
+    def seeds_to_decide(self, a, b, most: int = 100) -> str:
+        """The seeds per configuration at which the 90% interval of a difference as large as the
+        measured one, with the measured spreads, would lie inside ±δ."""
+        gap, spread = abs(a.mean() - b.mean()), a.var(ddof=1) + b.var(ddof=1)
+        for n in range(len(a), most + 1):
+            if gap + stats.t_quantile((1 + EQUIVALENCE_LEVEL) / 2, 2 * (n - 1)) * np.sqrt(spread / n) <= self.delta:
+                return f"at the measured spread {n} seeds per configuration would decide it"
+        reason = "the measured difference is outside ±δ itself" if gap >= self.delta else f"over {most} seeds"
+        return f"no number of seeds would show it equivalent at this spread ({reason})"
 
     def not_tested(self, id_, statistic, reason, readings=()) -> Row:
         return Row(id_, statistic, NOT_TESTED, list(readings) or [Reading("", "", NAN)], NOT_TESTED, reason)
@@ -433,9 +490,15 @@ class Claims:
                         f"({self.cfg['curriculum_stages'][start_stage - 1]}) in {entered}/{self.n_seeds} seeds")
         complete = not any(np.isnan(c).any() for c in counts.values())
         est = estimate(*stats.linear_combination([counts[slower], counts[faster]], [1.0, -1.0])) if complete else NAN
-        row = self.row(id_, statistic, "direction", [Reading("", "steps", est)], gate)
+        # A run that never got there counts as its length, less than its true count: with only the
+        # faster side cut off the difference can only be smaller than measured (≤), with only the
+        # slower side larger (≥); with both, neither.
+        cut = {run: not all(reached[run]) for run in (faster, slower)}
+        bound = {(True, False): "≤", (False, True): "≥"}.get((cut[faster], cut[slower]), "")
+        row = self.row(id_, statistic, "direction", [Reading("", "steps", est, bound=bound)], gate)
         if gate:
             return row
+        missed = [f"{self.label(run)} in {sum(reached[run])}/{self.n_seeds} seeds" for run in (faster, slower) if cut[run]]
         if not any(reached[faster]) and not any(reached[slower]):
             row.verdict, row.reason = INCONCLUSIVE, "target not reached: by no run of either configuration"
         elif row.verdict != INCONCLUSIVE:
@@ -443,6 +506,8 @@ class Claims:
             if not all(reached[needed]):
                 row.verdict, row.reason = INCONCLUSIVE, (f"target not reached: {self.label(needed)} in "
                                                          f"{sum(reached[needed])}/{self.n_seeds} seeds")
+        elif missed:  # an interval around a bound says nothing: the bound's side is what is known
+            row.reason = "target not reached: " + "; ".join(missed)
         return row
 
     def stage_steps(self, run, seed: int, stage: int) -> tuple[float, bool]:
@@ -467,7 +532,7 @@ class Claims:
     def versus_best(self, tag_, layouts, where, paper) -> list[Row]:
         best = self.best_baseline(layouts)
         clars, other = self.main["clars_dqn"], self.main[best]
-        gate = self.gates(outcome_of=[clars])
+        gate = self.gates(outcome_of=[clars], final=[clars, other])
         sr_pp = self.difference([clars, other], self.sr(layouts), scale=100.0)
         sr_rel = self.ratio(clars, other, self.sr(layouts), lambda r: 100.0 * (r - 1.0))
         apl = self.ratio(clars, other, self.apl(layouts), lambda r: 100.0 * (1.0 - r))
@@ -502,23 +567,38 @@ class Claims:
                   "All reward shaping methods demonstrate performance improvements over vanilla DQN",
                   [self.row(f"F2-shaping-{m}", f"final return({LABELS[m]}) − final return(DQN)", "direction",
                             [Reading("", "return", self.difference([self.main[m], self.main["dqn"]], final))],
-                            self.gates()) for m in shaping]),
+                            self.gates(final=[self.main[m], self.main["dqn"]])) for m in shaping]),
+            Claim("F2-shaping-efficiency", part, "§4.1, Figure 2", "reward shaping speeds up training over DQN",
+                  "This observation suggests that while manually designed reward shaping functions can enhance the "
+                  "training efficiency and final performance of DRL models, they may be susceptible to local optima.",
+                  [self.steps_row(f"F2-shaping-efficiency-{m}", f"env steps to greedy SR ≥ {SOLVED_SR:.0%} on "
+                                  f"{self.train_map}, DQN − {LABELS[m]}", self.main[m], self.main["dqn"])
+                   for m in shaping]),
+            Claim("F2-DQN-poor", part, "§4.1, Figure 2", "standard DQN performs poorly with sparse rewards",
+                  "From the reward curves, it is evident that standard DQN performs poorly in environments with "
+                  "sparse rewards.",
+                  [self.not_tested("F2-DQN-poor", f"DQN's final greedy SR on {self.train_map}",
+                                   "no level given: \"poorly\" names no success rate or return to test against; "
+                                   "DQN against the shaping baselines is F2-shaping",
+                                   [Reading("", "pp", self.difference([self.main["dqn"]], self.sr(self.train_map),
+                                                                      weights=(1.0,), scale=100.0))])]),
             Claim("F2-EPPE", part, "§4.1, Figure 2", "EPPE-DQN is the worst shaping baseline, marginally above DQN",
                   "Among the baselines, EPPE-DQN performs the worst—only marginally better than vanilla DQN.",
                   [*(self.row(f"F2-EPPE-{m}", f"final return({LABELS[m]}) − final return(EPPE-DQN)", "direction",
                               [Reading("", "return", self.difference([self.main[m], self.main["eppe_dqn"]], final))],
-                              self.gates()) for m in shaping if m != "eppe_dqn"),
+                              self.gates(final=[self.main[m], self.main["eppe_dqn"]])) for m in shaping if m != "eppe_dqn"),
                    self.row("F2-EPPE-dqn", f"final return(EPPE-DQN) − final return(DQN), in the band (0, δ], "
                             f"δ = {self.delta:g} (\"only marginally better\")", "band",
                             [Reading("", "return", self.difference([self.main["eppe_dqn"], self.main["dqn"]], final))],
-                            self.gates(converged=[self.main["eppe_dqn"], self.main["dqn"]]), (0.0, self.delta))],
+                            self.gates(final=[self.main["eppe_dqn"], self.main["dqn"]],
+                                       converged=[self.main["eppe_dqn"], self.main["dqn"]]), (0.0, self.delta))],
                   "\"The baselines\" here are the three reward-shaping ones: the sentence places EPPE-DQN above DQN."),
             Claim("F2-final", part, "§4.1, Figure 2, abstract", "beats every baseline in final performance",
                   "In contrast, CLARS-DQN significantly outperforms all baselines in both training efficiency and "
                   "final performance",
                   [self.row(f"F2-final-{m}", f"final return(CLARS-DQN) − final return({LABELS[m]})", "direction",
                             [Reading("", "return", self.difference([clars, self.main[m]], final))],
-                            self.gates(outcome_of=[clars])) for m in BASELINES]),
+                            self.gates(outcome_of=[clars], final=[clars, self.main[m]])) for m in BASELINES]),
             Claim("F2-efficiency", part, "§4.1, Figure 2, abstract, §5", "trains more efficiently than every baseline",
                   "In contrast, CLARS-DQN significantly outperforms all baselines in both training efficiency and "
                   "final performance",
@@ -532,11 +612,50 @@ class Claims:
                             f"[{NEAR_OPTIMAL_SPL:g}, 1]", "band",
                             [Reading("", "SPL", self.difference([clars], self.res.eval_metric("spl", self.train_map),
                                                                 weights=(1.0,)))],
-                            self.gates(outcome_of=[clars]), (NEAR_OPTIMAL_SPL, 1.0))],
+                            self.gates(outcome_of=[clars], final=[clars]), (NEAR_OPTIMAL_SPL, 1.0))],
                   "SPL (success weighted by shortest/actual path length) is 1 when every task is solved along a "
                   f"shortest path; \"close\" is ours: SPL ≥ {NEAR_OPTIMAL_SPL:g}."),
+            Claim("A-path-quality", part, "abstract, §5", "better path quality than every baseline",
+                  "CLARS-DQN outperforms baseline methods in task success rate, path quality, training efficiency, "
+                  "and hyperparameter robustness.",
+                  [row for m in BASELINES for row in self.path_quality_rows(clars, self.main[m])],
+                  "Path quality on the training map: APL (a failure counted as max_steps) and SPL."),
+            Claim("T3-magnitude", part, "§4.1, Table 3, abstract", "+12% SR and +26% APL on the unseen maps",
+                  "In unseen environments, the method improves task success rate and average path length by 12% "
+                  "and 26%, respectively, demonstrating strong generalization.",
+                  self.magnitude_rows("T3-magnitude", self.unseen, PAPER["improvement_unseen"]),
+                  f"T3 tests the direction; these rows the size, each within a factor {MAGNITUDE_FACTOR:g} of the "
+                  "paper's number."),
         ]
         return claims
+
+    def path_quality_rows(self, clars, other) -> list[Row]:
+        gate = self.gates(outcome_of=[clars], final=[clars, other])
+        label = LABELS[other.method]
+        apl = self.ratio(clars, other, self.apl(self.train_map), lambda r: 100.0 * (1.0 - r))
+        spl = self.difference([clars, other], self.res.eval_metric("spl", self.train_map))
+        return [self.row(f"A-path-APL-{other.method}", f"1 − APL(CLARS-DQN) / APL({label}) on {self.train_map}, %",
+                         "direction", [Reading("", "%", apl)], gate),
+                self.row(f"A-path-SPL-{other.method}", f"SPL(CLARS-DQN) − SPL({label}) on {self.train_map}",
+                         "direction", [Reading("", "SPL", spl)], gate)]
+
+    def magnitude_rows(self, tag_, layouts, paper) -> list[Row]:
+        """The paper's improvement over the best baseline as a magnitude: each reading in the band
+        [x / MAGNITUDE_FACTOR, x · MAGNITUDE_FACTOR] around the paper's x."""
+        best = self.best_baseline(layouts)
+        clars, other = self.main["clars_dqn"], self.main[best]
+        gate = self.gates(outcome_of=[clars], final=[clars, other])
+        band = lambda x: (x / MAGNITUDE_FACTOR, x * MAGNITUDE_FACTOR)  # noqa: E731
+        sr_pp = self.difference([clars, other], self.sr(layouts), scale=100.0)
+        sr_rel = self.ratio(clars, other, self.sr(layouts), lambda r: 100.0 * (r - 1.0))
+        apl = self.ratio(clars, other, self.apl(layouts), lambda r: 100.0 * (1.0 - r))
+        return [self.row(f"{tag_}-SR", f"SR gain over {LABELS[best]}, pp or relative %, band [{band(paper['sr'])[0]:g}, "
+                         f"{band(paper['sr'])[1]:g}]", "band",
+                         [Reading("pp", "pp", sr_pp, paper["sr"]), Reading("relative", "%", sr_rel, paper["sr"])],
+                         gate, band(paper["sr"])),
+                self.row(f"{tag_}-APL", f"APL reduction against {LABELS[best]}, %, band [{band(paper['apl'])[0]:g}, "
+                         f"{band(paper['apl'])[1]:g}]", "band", [Reading("", "%", apl, paper["apl"])], gate,
+                         band(paper["apl"]))]
 
     def inference(self) -> Row:
         """Not timed anywhere; what we can say is that every method acts with the same Q-network."""
@@ -561,18 +680,23 @@ class Claims:
             Claim("F3-IDDQN", part, "§4.1, Figure 3", "IDDQN degrades at w = 0.3 and 0.5",
                   "In contrast, the IDDQN model exhibited significantly degraded performance when the reward weight "
                   "was set to 0.3 or 0.5",
-                  [self.row(f"F3-IDDQN-w{tag(w)}", f"final return(IDDQN, w={tag(w0)}) − final return(IDDQN, "
-                            f"w={tag(w)})", "direction",
-                            [Reading("", "return", self.difference([iddqn[w0], iddqn[w]], final))], self.gates())
-                   for w in weights[1:]]),
+                  [self.row(f"F3-IDDQN-w{tag(w)}", f"IDDQN at w={tag(w0)} − at w={tag(w)}: final return, and "
+                            f"greedy SR on {self.train_map} in percentage points (a significant drop: the 95% interval "
+                            "above 0)", "direction",
+                            [Reading("return", "return", self.difference([iddqn[w0], iddqn[w]], final)),
+                             Reading("SR", "pp", self.difference([iddqn[w0], iddqn[w]], self.sr(self.train_map),
+                                                                 scale=100.0))],
+                            self.gates(final=[iddqn[w0], iddqn[w]]))
+                   for w in weights[1:]],
+                  "\"Significantly degraded\" read as a drop whose 95% interval excludes 0, in the return the "
+                  "paper's Figure 3 plots and in the success rate; both readings must agree."),
             Claim("F3-ARS", part, "§4.1, Figure 3", "ARS-DQN's converged reward is the same at every w",
                   "We observed that for DQN with ARS, although the convergence speeds varied when the weight "
                   "parameter was set to 0.1, 0.3, and 0.5, the maximum cumulative rewards achieved after "
                   "convergence were similar across all three settings.",
-                  [self.row(f"F3-ARS-w{tag(a)}-w{tag(b)}", f"final return(ARS-DQN, w={tag(b)}) − final return(ARS-DQN, "
-                            f"w={tag(a)}), within ±δ = {self.delta:g}", "equivalence",
-                            [Reading("", "return", self.difference([ars[b], ars[a]], final))],
-                            self.gates(converged=[ars[a], ars[b]]), (-self.delta, self.delta))
+                  [self.equivalence_row(f"F3-ARS-w{tag(a)}-w{tag(b)}", f"final return(ARS-DQN, w={tag(b)}) − final "
+                                        f"return(ARS-DQN, w={tag(a)})", ars[b], ars[a], final,
+                                        self.gates(final=[ars[a], ars[b]], converged=[ars[a], ars[b]]))
                    for a, b in itertools.combinations(weights, 2)],
                   "\"After convergence\" is the final return (the last smoothing_window episodes), the level the "
                   "curve converged to; its maximum would add the noise's."),
@@ -583,7 +707,8 @@ class Claims:
                             "minus ARS-DQN's", "direction",
                             [Reading("", "return", self.difference([iddqn[w0], iddqn[w], ars[w0], ars[w]], final,
                                                                    weights=(1.0, -1.0, -1.0, 1.0)))],
-                            self.gates(converged=[ars[w0], ars[w]])) for w in weights[1:]],
+                            self.gates(final=[iddqn[w0], iddqn[w], ars[w0], ars[w]], converged=[ars[w0], ars[w]]))
+                   for w in weights[1:]],
                   "ARS-DQN must have converged: a method that fails at every weight is trivially \"robust\"."),
             *self.intrinsic_scale(weights),
         ]
@@ -631,14 +756,23 @@ class Claims:
                   "learning.",
                   [self.time_ratio_row(f"T4-baselines-{m}", m, f"training time, ARS-DQN / {LABELS[m]} − 1, %",
                                        "direction") for m in BASELINES if m != "dqn"], BENCH_NOTE),
+            Claim("T4-overheads", part, "§4.2.1, Table 4", "the baselines cost 1.5%, 3.8% and 6.5% more than DQN",
+                  "This overhead is higher than other baseline methods (IDDQN: 1.5%, EPPE-DQN: 3.8%, Count-Based "
+                  "DQN: 6.5%)", [self.overhead_row(m) for m in BASELINES if m != "dqn"], BENCH_NOTE),
+            Claim("T4-offset", part, "§4.2.1", "ARS-DQN's faster convergence offsets its per-episode overhead",
+                  "Although the per-episode overhead is 25.0%, ARS-DQN achieves faster convergence (see Section "
+                  "4.1), potentially requiring fewer total episodes to reach the target performance, which may "
+                  "offset the per-episode overhead.", [self.time_to_target_row()],
+                  "Training seconds until the greedy SR first reaches the target: its environment steps times the "
+                  "run's own seconds per step (the pipeline's timers, on a shared machine), overhead included."),
             Claim("T5-split", part, "§4.2.1, Table 5", "ARS-DQN's time: 18.0% ARS, 4.9% DQN, 77.1% other",
                   "Table 5 shows that the ARS-specific components account for 1.99 s (18.0% of total time) per 100 "
                   "episodes, while the DQN base components account for 0.54 s (4.9% of total time). The majority of "
                   "training time (77.1%, 8.51 s) is spent on other operations such as environment interaction, "
                   "experience replay sampling, and data processing.",
                   [self.share_row("T5-ARS", "ars", "ARS-specific", breakdown["ars"][1]),
-                   self.share_row("T5-DQN", "network", "DQN network", breakdown["network"][1]),
-                   self.share_row("T5-other", "other", "other", breakdown["other"][1], majority=True)],
+                   self.share_row("T5-DQN", "network", "DQN network", breakdown["network"][1], mapped=False),
+                   self.share_row("T5-other", "other", "other", breakdown["other"][1], majority=True, mapped=False)],
                   "ARS-specific: r_η while acting, the meta-gradient and critic updates; DQN network: the Q-network's "
                   "forward passes and updates; other: environment, replay, batches, logging (the timers of `clars "
                   "bench`'s ARS-DQN runs, benchmarks/bench.json, one share per repeat). " + TABLES_TIMING),
@@ -659,6 +793,31 @@ class Claims:
                   "torch included. \"Only 4%\" read as a bound, for the extra parameters and for all of them."),
         ]
 
+    def time_to_target_row(self) -> Row:
+        """DQN's training seconds to greedy SR ≥ SOLVED_SR minus ARS-DQN's, each run's steps to it times
+        its own seconds per environment step; rule 4 for runs that never reach it."""
+        ars, dqn = ars_dqn_main(self.cfg), self.main["dqn"]
+        statistic = (f"training seconds until greedy SR ≥ {SOLVED_SR:.0%} on {self.train_map}: DQN − ARS-DQN "
+                     "(the per-step overhead included)")
+        if not self.has_greedy_curves([ars, dqn]):
+            return self.not_tested("T4-offset", statistic, "no data: metrics.jsonl has no greedy_success_rate evaluations")
+        seconds, reached = {}, {}
+        for run in (ars, dqn):
+            per_seed = [self.steps_to(run.id, s, SOLVED_SR) for s in self.res.seeds]
+            per_step = [float(self.res.summary(run.id, s)["wall"]["total"]) / self.run_length(run.id, s)
+                        for s in self.res.seeds]
+            seconds[run] = np.array([n * t for (n, _), t in zip(per_seed, per_step, strict=True)])
+            reached[run] = all(hit for _, hit in per_seed)
+        est = estimate(*stats.linear_combination([seconds[dqn], seconds[ars]], [1.0, -1.0]))
+        bound = {(False, True): "≤", (True, False): "≥"}.get((reached[ars], reached[dqn]), "")
+        row = self.row("T4-offset", statistic, "direction", [Reading("", "s", est, bound=bound)], self.gates())
+        missing = [self.label(run) for run in (ars, dqn) if not reached[run]]
+        # rule 4: a cut-off count is a lower bound, so it decides only in the direction it cannot overturn
+        overturnable = {REPRODUCED: not reached[ars], NOT_REPRODUCED: not reached[dqn], INCONCLUSIVE: bool(missing)}
+        if missing and not row.reason and overturnable.get(row.verdict, False):
+            row.verdict, row.reason = INCONCLUSIVE, f"target not reached: by some run of {' and '.join(missing)}"
+        return row
+
     def no_bench(self) -> str:
         name = self.bench_path.relative_to(self.res.root).as_posix()
         problem = ("has no per-run wall times of these methods (an older clars bench)" if self.bench_path.exists()
@@ -678,7 +837,25 @@ class Claims:
         n = len(pairs[0])
         return self.row(id_, statistic, kind, readings, self.gates(seeds=list(range(n))), bounds, n_seeds=n)
 
-    def share_row(self, id_, part, label, paper, majority=False) -> Row:
+    def overhead_row(self, method: str) -> Row:
+        """A baseline's training time over DQN's (clars bench, paired by repeat), in the paper's band."""
+        paper = PAPER["overhead_percent"][method]
+        bounds = (paper / MAGNITUDE_FACTOR, paper * MAGNITUDE_FACTOR)
+        statistic = f"training time, {LABELS[method]} / DQN − 1, %, band [{bounds[0]:g}, {bounds[1]:g}]"
+        readings = []
+        for unit in BENCH_UNITS:
+            pairs = self.bench_pairs(method, "dqn", unit)
+            if pairs is None:
+                return self.not_tested(f"T4-overhead-{method}", statistic, self.no_bench())
+            readings.append(Reading(unit, "%", estimate(*stats.paired_ratio(*pairs), lambda r: 100.0 * (r - 1.0)),
+                                    paper))
+        n = len(pairs[0])
+        return self.row(f"T4-overhead-{method}", statistic, "band", readings, self.gates(seeds=list(range(n))), bounds,
+                        n_seeds=n)
+
+    def share_row(self, id_, part, label, paper, majority=False, mapped=True) -> Row:
+        """``mapped=False``: the paper's category has no defined counterpart among our timers, so the
+        share is shown, not judged."""
         bounds = (50.0, 100.0) if majority else (paper / MAGNITUDE_FACTOR, paper * MAGNITUDE_FACTOR)
         statistic = (f"share of ARS-DQN's training time spent on {label}, %, band [{bounds[0]:g}, {bounds[1]:g}]"
                      + (" (\"the majority\")" if majority else ""))
@@ -687,6 +864,12 @@ class Claims:
             return self.not_tested(id_, statistic, self.no_bench())
         shares = [100.0 * r["wall"][part] / r["wall"]["total"] for _, r in sorted(runs.items())]
         est = estimate(*stats.mean_interval(np.array(shares)))
+        if not mapped:
+            return self.not_tested(id_, statistic, "implementation-specific: the paper does not say which "
+                                   "operations its \"DQN base components\" and \"other operations\" time, and our "
+                                   "timers' network and other shares come out nearly swapped against its 4.9% and "
+                                   "77.1%; the ARS share (T5-ARS) is the part both define alike",
+                                   [Reading("", "share", est, paper)])
         return self.row(id_, statistic, "band", [Reading("", "share", est, paper)], self.gates(seeds=list(runs)),
                         bounds, n_seeds=len(runs))
 
@@ -750,10 +933,10 @@ class Claims:
         def final_row(id_, better, worse):
             return self.row(id_, f"final return({name(better)}) − final return({name(worse)})",
                             "direction", [Reading("", "return", self.difference([better, worse], final))],
-                            self.gates(outcome_of=[better, worse]))
+                            self.gates(outcome_of=[better, worse], final=[better, worse]))
 
         def unseen_rows(id_, ablated):
-            gate = self.gates(outcome_of=[full, ablated])
+            gate = self.gates(outcome_of=[full, ablated], final=[full, ablated])
             sr = self.difference([full, ablated], self.sr(self.unseen), scale=100.0)
             apl = self.ratio(full, ablated, self.apl(self.unseen), lambda r: 100.0 * (1.0 - r))
             return [self.row(f"{id_}-SR", f"unseen SR, CLARS-DQN − {name(ablated)}, percentage points",
@@ -781,10 +964,9 @@ class Claims:
             Claim("F4b-PER-final", part, "§4.3, Figure 4b", "PER barely changes final performance",
                   "Comparing the reward curves in Figure 4b, we observe that the inclusion of the PER module has "
                   "minimal effect on the model’s final performance after convergence.",
-                  [self.row("F4b-PER-final", f"final return, CLARS-DQN − w/o PER, within ±δ = {self.delta:g}",
-                            "equivalence", [Reading("", "return", self.difference([full, no_per], final))],
-                            self.gates(outcome_of=[full, no_per], converged=[full, no_per]),
-                            (-self.delta, self.delta))]),
+                  [self.equivalence_row("F4b-PER-final", "final return, CLARS-DQN − w/o PER", full, no_per, final,
+                                        self.gates(outcome_of=[full, no_per], final=[full, no_per],
+                                                   converged=[full, no_per]))]),
             Claim("F4b-PER-stages", part, "§4.3, Figure 4b", "PER speeds up every curriculum stage",
                   "However, at each stage of curriculum learning, models with the PER module achieve faster cumulative "
                   "reward growth, indicating that PER positively contributes to training efficiency by prioritizing "
@@ -836,7 +1018,54 @@ class Claims:
                         self.gates(outcome_of=[full, no_per], converged=[full, no_per]))
 
     def all(self) -> list[Claim]:
-        return [*self.performance(), *self.weight_sensitivity(), *self.cost(), *self.ablations()]
+        claims_ = [*self.performance(), *self.weight_sensitivity(), *self.cost(), *self.ablations(),
+                   *self.method_claims()]
+        active = self.ars_activity()
+        for claim in claims_:
+            if claim.id in ARS_CLAIMS:
+                claim.note = f"{claim.note} {active}".strip()
+        return claims_
+
+    def method_claims(self) -> list[Claim]:
+        """What the paper says of the method itself, which these runs cannot test; each says why."""
+        part = "§1, §3 The method's own claims (not testable by these runs)"
+        return [
+            Claim("M-softmax", part, "§3.1, Appendix A", "the softmax approximation's gradient error is O(ε)",
+                  "When using ϵ-greedy action selection with exploration rate ϵ > 0, the softmax policy "
+                  "approximation provides an effective gradient estimate for meta-gradient computation.",
+                  [self.not_tested("M-softmax", "‖g_true − ĝ_softmax‖ against ε on run data",
+                                   "not measured: it needs the gradient of (13) under both policies on stored "
+                                   "states at several ε; the runs keep neither the gradients nor Q on their states")]),
+            Claim("M-off-policy", part, "§1, §3.2", "PER makes ARS more stable than on-policy ExploRS",
+                  "The original method in [18], however, is on-policy and suffers from low sample efficiency and "
+                  "instability due to correlated samples.",
+                  [self.not_tested("M-off-policy", "stability of ARS with PER against an on-policy ARS",
+                                   "no on-policy configuration: the pipeline trains no ExploRS-style agent (and our "
+                                   "(13) itself samples recent, on-policy transitions, learning.md)")]),
+            Claim("M-coupling", part, "abstract, §1, §4.1", "ARS reduces reward coupling and expert knowledge",
+                  "ARS-DQN, which augments the DQN framework with a learnable intrinsic reward function to reduce "
+                  "reward sparsity and dependence on expert knowledge",
+                  [self.not_tested("M-coupling", "reward coupling; dependence on expert knowledge",
+                                   "not a measurable quantity as stated: the paper defines neither; its testable "
+                                   "consequence, robustness to w, is F3-robust")]),
+        ]
+
+    def ars_activity(self) -> str:
+        """Whether ARS did anything in the runs an ARS claim rests on: w times r_η's spread over the
+        actions at the visited states (metrics.jsonl's w_r_spread), late in each run, against λ3."""
+        step_penalty = float(self.cfg["step_penalty"])
+        runs = [self.ablation["full"], *self.sensitivity["ars_dqn"].values()]
+        parts = []
+        for run in dict.fromkeys(runs):
+            spread = self.values(run, self.res.final_w_r_spread())
+            if np.isnan(spread).any():
+                return ("Was ARS active? These runs predate the r_η spread in metrics.jsonl (w_r_spread), so "
+                        "CLAIMS.md cannot say how far r_η re-ranked actions; learning.md's shaping table reads "
+                        "their saved r_η instead.")
+            parts.append(f"{self.label(run)} {spread.mean():.4f}")
+        return (f"Was ARS active? w times r_η's spread over the actions at the visited states, mean of each run's "
+                f"last {self.cfg['smoothing_window']} episodes, over seeds: {'; '.join(parts)}, against the step "
+                f"penalty λ3 = {step_penalty:g}: below it, ARS re-ranks a state's actions by less than one step's cost.")
 
 
 def rows(claims: list[Claim]) -> list[Row]:
@@ -873,6 +1102,8 @@ def measured(reading: Reading) -> str:
         return f"{name}n/a"
     if math.isnan(est.lo):
         return f"{name}{_number(est.mean, unit)}{_SUFFIX[unit]} [interval undefined]"
+    if reading.bound:
+        return f"{name}{reading.bound} {_number(est.mean, unit)}{_SUFFIX[unit]} (a bound, no interval)"
     if est.lo == est.hi:
         return f"{name}{_number(est.mean, unit)}{_SUFFIX[unit]}"
     return f"{name}{_number(est.mean, unit)}{_SUFFIX[unit]} [{_number(est.lo, unit)}, {_number(est.hi, unit)}]"
@@ -891,8 +1122,9 @@ def intervals_text() -> str:
     measured_ = {n: stats.coverage(n) for n in COVERAGE_SEEDS}
     (mu_a, sd_a), (mu_b, sd_b) = stats.COVERAGE_A, stats.COVERAGE_B
     lines = [
-        "Every interval is a 95% t interval over seeds: it widens with the few degrees of freedom that 3-10 seeds "
-        "give, where a percentile bootstrap covers far less than 95% (`tests/test_claims.py` measures both):", "",
+        "Every interval is a 95% t interval over seeds (an equivalence row's is the 90% one of two one-sided tests): "
+        "it widens with the few degrees of freedom that 3-10 seeds give, where a percentile bootstrap covers far "
+        "less than 95% (`tests/test_claims.py` measures both):", "",
         "- a mean: Student-t, mean ± t(n−1) · s/√n;",
         "- a difference of configurations (independent runs): Welch's interval, with the Welch-Satterthwaite degrees "
         "of freedom; the same for any signed sum of configurations' means (F3-robust's difference of drops);",
@@ -914,7 +1146,9 @@ def runs_text(claims_: Claims) -> list[str]:
     """Per configuration: where its curriculum got, whether it converged, when it solved the map."""
     cfg, res, train_map = claims_.cfg, claims_.res, claims_.train_map
     lines = [f"| configuration | run | curriculum reached {train_map} | final greedy SR on {train_map} | converged "
-             f"| env steps to greedy SR ≥ {SOLVED_SR:.0%} |", "| --- | --- | --- | --- | --- | --- |"]
+             f"| env steps to greedy SR ≥ {SOLVED_SR:.0%} | greedy SR's change over the last {LATE_FRACTION:.0%} "
+             "[95%] | curve |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- |"]
     for run in all_runs(cfg).values():
         reached = (f"{sum(claims_.reached_train_map(run, s) for s in res.seeds)}/{len(res.seeds)} seeds"
                    if run.has_curriculum else "(no curriculum)")
@@ -925,8 +1159,30 @@ def runs_text(claims_: Claims) -> list[str]:
             to_target = ", ".join(f"{n:,.0f}" if hit else f"> {n:,.0f}" for n, hit in steps)
         else:
             to_target = "n/a (no greedy evaluations)"
-        lines.append(f"| {claims_.label(run)} | {run.id} | {reached} | {sr} | {converged} | {to_target} |")
+        slope = res.late_slope(run.id)
+        lines.append(f"| {claims_.label(run)} | {run.id} | {reached} | {sr} | {converged} | {to_target} "
+                     f"| {slope.change:+.3f} [{slope.lo:+.3f}, {slope.hi:+.3f}] | {slope.verdict} |")
     return lines
+
+
+def why(claim: Claim) -> str:
+    """The summary table's reason for a claim's verdict, whichever it is."""
+    if claim.verdict == REPRODUCED:
+        return "every row reproduced"
+    if claim.verdict == NOT_REPRODUCED:
+        return "not reproduced by " + ", ".join(r.id for r in claim.rows if r.verdict == NOT_REPRODUCED)
+    return claim.causes
+
+
+def evidence_limits(claims_: Claims) -> str:
+    """The first lines' caveat: the budget's seeds, which curves flattened, whether ARS did anything."""
+    res = claims_.res
+    runs = all_runs(claims_.cfg).values()
+    verdicts = {run.id: res.late_slope(run.id).verdict for run in runs}
+    moving = [run_id for run_id, verdict in verdicts.items() if verdict != "flat"]
+    flat = f"{len(verdicts) - len(moving)} of {len(verdicts)} configurations have flattened by the end of their runs"
+    flat += f" (rule 5; not: {', '.join(moving)})" if moving else " (rule 5)"
+    return f"{len(res.seeds)} seeds per configuration; {flat}. {claims_.ars_activity()}"
 
 
 def _anchor(heading: str) -> str:
@@ -943,15 +1199,16 @@ def claims_markdown(claims: list[Claim], claims_: Claims) -> str:
         "(`snakemake` rewrites it, `snakemake verify` checks it).", "",
         f"Seeds per configuration: {len(res.seeds)} ({', '.join(map(str, res.seeds))}); "
         f"{cfg['total_steps']:,} environment steps per run (total_steps).", "",
+        f"What limits this evidence: {evidence_limits(claims_)}", "",
         f"**{len(claims)} claims, tested by {len(rows(claims))} rows: {counts[REPRODUCED]} reproduced, "
         f"{counts[NOT_REPRODUCED]} not reproduced, {counts[INCONCLUSIVE]} inconclusive, {counts[NOT_TESTED]} not "
         "tested** at this number of seeds.", "",
-        "| claim | where | the paper says | rows | verdict | why not decided |",
+        "| claim | where | the paper says | rows | verdict | why |",
         "| --- | --- | --- | ---: | --- | --- |",
     ]
     for c in claims:
         lines.append(f"| [{c.id}](#{_anchor(c.id)}) | {c.source} | {_md(c.title)} | {len(c.rows)} | **{c.verdict}** "
-                     f"| {_md(c.causes) if c.verdict in (INCONCLUSIVE, NOT_TESTED) else ''} |")
+                     f"| {_md(why(c))} |")
     lines += ["", "## How a claim is judged", "", VERDICT_RULES, "## Intervals", "", intervals_text(),
               "## Definitions", "",
               "- **Best baseline** (Tables 2 and 3 only): of DQN, IDDQN, EPPE-DQN and Count-based DQN, the one "

@@ -16,9 +16,11 @@ reward each method trained on).
 Each figure is built by its own function, which returns the matplotlib Figure (`DRAW`); `draw`
 saves it, so that the tests can look at the Figure itself.
 
-A curriculum run trains on easier maps before the training map. Its curve is dotted or dashed for
-as long as any seed still trains on an earlier stage's map, and solid only where every seed trains
-on the last one; a tick on the x-axis marks each stage change of each seed.
+A curriculum run trains on easier maps before the training map. Its curve is dotted or dashed while
+its seeds train on an earlier stage's map and solid on the last one; a seed's moving average starts
+afresh at each of its stage changes, and while its seeds train on different maps the figure draws
+each seed thinly instead of a mean across maps. A tick on the x-axis marks each stage change of
+each seed.
 """
 
 from __future__ import annotations
@@ -77,16 +79,19 @@ def save(fig, out_dir, name: str) -> list[Path]:
 
 def episode_curve(columns: dict, key: str, window: int, transform=None) -> tuple[np.ndarray, np.ndarray]:
     """One seed's ``(env_steps, value)``: ``key`` of every episode that has it, smoothed by a trailing
-    mean over ``window`` of those episodes, at the step the episode ended. Copies that finish in the
+    mean over ``window`` of those episodes, at the step the episode ended. The mean starts afresh
+    at a curriculum stage change, so that no point averages two maps. Copies that finish in the
     same step share it; the curve keeps the last of them, the mean as it stood after that step."""
     steps, values = columns["env_steps"], columns[key]
+    stage = columns.get("stage", np.ones_like(steps))  # without a stage column: one map
     has = ~np.isnan(values)
-    steps, values = steps[has], values[has]
+    steps, values, stage = steps[has], values[has], stage[has]
     if not len(steps):
         return steps, values
     if transform is not None:
         values = transform(values)
-    values = moving_average(values, window)
+    starts = [0, *np.flatnonzero(stage[1:] != stage[:-1]) + 1, len(values)]
+    values = np.concatenate([moving_average(values[a:b], window) for a, b in zip(starts[:-1], starts[1:], strict=True)])
     last_at_step = np.append(steps[1:] != steps[:-1], True)
     return steps[last_at_step], values[last_at_step]
 
@@ -128,10 +133,11 @@ def stage_changes(res: Results, run_id: str) -> list[np.ndarray]:
             for seed in res.seeds]
 
 
-def easiest_stage(changes: list[np.ndarray], grid: np.ndarray) -> np.ndarray:
-    """At each grid step, the earliest curriculum stage (0-based) that some seed trains on. A seed is
-    on stage k after its k-th change: the episode that ended at the change step was still on the old map."""
-    return np.min([np.searchsorted(np.sort(c), grid, side="left") for c in changes], axis=0)
+def seed_stages(changes: list[np.ndarray], grid: np.ndarray) -> np.ndarray:
+    """(seeds, grid points): the curriculum stage (0-based) each seed trains on at each grid step. A
+    seed is on stage k after its k-th change: the episode that ended at the change step was still on
+    the old map."""
+    return np.array([np.searchsorted(np.sort(c), grid, side="left") for c in changes])
 
 
 def segments(labels: np.ndarray) -> list[tuple[int, slice]]:
@@ -146,26 +152,41 @@ def stage_style(stage: int, n_stages: int):
     return "-" if stage == n_stages - 1 else STAGE_DASHES[stage % len(STAGE_DASHES)]
 
 
-def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=None, window: int | None = None):
+def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=None, window: int | None = None,
+              bounds: tuple[float, float] | None = None):
     """One mean curve with its band per ``(label, run, color)``, against environment steps; a
     curriculum run's curve by stage, and its seeds' stage changes as ticks (module docstring).
-    ``window``: episodes of the moving average (``smoothing_window`` unless given)."""
+    ``window``: episodes of the moving average (``smoothing_window`` unless given); ``bounds``: the
+    values the quantity can take, to which a band is cut."""
     window = int(res.config["smoothing_window"]) if window is None else window
     stages = res.config["curriculum_stages"]
-    any_curriculum = any_plain = False
+    any_curriculum = any_plain = any_mixed = False
     for label, run, color in runs:
         grid, curves = seed_curves(res, run.id, key, window, transform)
         mean, lo, hi = band(curves)
-        if len(curves) > 1:  # one seed has no interval
-            ax.fill_between(grid, lo, hi, color=color, alpha=0.2, lw=0)
+        if bounds is not None:  # an interval cut to the values the quantity can take
+            lo, hi = np.clip(lo, *bounds), np.clip(hi, *bounds)
         if not run.has_curriculum:
             any_plain = True
+            if len(curves) > 1:  # one seed has no interval
+                ax.fill_between(grid, lo, hi, color=color, alpha=0.2, lw=0)
             ax.plot(grid, mean, color=color, lw=1.4, label=label)
         else:
             any_curriculum = True
             changes = stage_changes(res, run.id)
-            for stage, part in segments(easiest_stage(changes, grid)):
-                ax.plot(grid[part], mean[part], color=color, lw=1.4, ls=stage_style(stage, len(stages)))
+            on = seed_stages(changes, grid)  # (seeds, points): the stage each seed trains on
+            same = np.all(on == on[0], axis=0)
+            for stage, part in segments(np.where(same, on[0], -1)):
+                if stage >= 0:  # every seed on one map: their mean and its band
+                    if len(curves) > 1:
+                        ax.fill_between(grid[part], lo[part], hi[part], color=color, alpha=0.2, lw=0)
+                    ax.plot(grid[part], mean[part], color=color, lw=1.4, ls=stage_style(stage, len(stages)))
+                    continue
+                any_mixed = True  # seeds on different maps: each seed alone, no mean across maps
+                for curve, seed_on in zip(curves, on, strict=True):
+                    for own, piece in segments(seed_on[part]):
+                        at = np.arange(len(grid))[part][piece]
+                        ax.plot(grid[at], curve[at], color=color, lw=0.7, alpha=0.7, ls=stage_style(own, len(stages)))
             ax.plot([], [], color=color, lw=1.4, label=label)  # its legend entry: the colour
             ticks = np.concatenate(changes)
             ax.plot(ticks, np.zeros_like(ticks), ls="none", marker="|", ms=12, mew=1.5, color=color,
@@ -174,10 +195,11 @@ def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=No
     if any_plain and any_curriculum:
         ax.plot([], [], color="0.35", lw=1.4, label=f"curriculum: none, on {res.config['train_map']} throughout")
     if any_curriculum:
-        for stage, name in enumerate(stages[:-1]):
-            ax.plot([], [], color="0.35", lw=1.4, ls=stage_style(stage, len(stages)),
-                    label=f"curriculum: some seed still on {name}")
-        ax.plot([], [], color="0.35", lw=1.4, label=f"curriculum: every seed on {stages[-1]}")
+        for stage, name in enumerate(stages):
+            ax.plot([], [], color="0.35", lw=1.4, ls=stage_style(stage, len(stages)), label=f"curriculum: on {name}")
+        if any_mixed:
+            ax.plot([], [], color="0.35", lw=0.7, alpha=0.7, label="curriculum: one seed each, while seeds are on "
+                                                                    "different maps (no mean across maps)")
         ax.plot([], [], ls="none", marker="|", ms=10, mew=1.5, color="0.35", label="curriculum: a seed's stage change")
     ax.set_xlabel(f"environment steps (sum over the {res.config['n_envs']} copies)")
     ax.xaxis.set_major_formatter(EngFormatter(sep=""))
@@ -200,9 +222,18 @@ def main_curves(config: dict) -> list:
     return [(labels[m], run, COLORS[m]) for m, run in main_runs(config).items()]
 
 
+def return_bounds(res: Results, key: str = "return_ex"):
+    """The values an episode's extrinsic return can take: from a collision after max_steps − 1 step
+    penalties to the goal reward (None for a shaped return, whose shaping has no fixed range)."""
+    cfg = res.config
+    if key != "return_ex":
+        return None
+    return (-(cfg["collision_penalty"] + cfg["step_penalty"] * (cfg["max_steps"] - 1)), cfg["goal_reward"])
+
+
 def fig2(res: Results, key: str = "return_ex"):
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    plot_runs(ax, res, main_curves(res.config), key)
+    plot_runs(ax, res, main_curves(res.config), key, bounds=return_bounds(res, key))
     ax.set_ylabel(_ylabel(res, key))
     reward = {"return_ex": "extrinsic reward", "return_total": "reward with each method's shaping"}[key]
     ax.set_title(f"Figure 2. Training {reward}, CLARS-DQN and the baselines ({_subtitle(res)})", fontsize=9)
@@ -217,7 +248,8 @@ def fig3(res: Results):
     for ax, (method, title) in zip(axes, (("ars_dqn", "(a) ARS-DQN"), ("iddqn", "(b) IDDQN")), strict=True):
         by_w = sens[method]
         colors = [cmap(i / max(len(by_w) - 1, 1) * 0.85) for i in range(len(by_w))]
-        plot_runs(ax, res, [(f"w = {weight_tag(w)}", run, c) for (w, run), c in zip(by_w.items(), colors, strict=True)])
+        plot_runs(ax, res, [(f"w = {weight_tag(w)}", run, c) for (w, run), c in zip(by_w.items(), colors, strict=True)],
+                  bounds=return_bounds(res))
         ax.set_title(title, fontsize=9)
         ax.legend(fontsize=7, loc="lower right")
     axes[0].set_ylabel(_ylabel(res))
@@ -232,7 +264,7 @@ def fig4(res: Results):
     ablations = (("no_ars", "a", "tab:olive"), ("no_per", "b", "tab:cyan"), ("no_cl", "c", "tab:brown"))
     for ax, (role, letter, color) in zip(axes, ablations, strict=True):
         plot_runs(ax, res, [(ABLATION_LABELS["full"], abl["full"], COLORS["clars_dqn"]),
-                            (ABLATION_LABELS[role], abl[role], color)])
+                            (ABLATION_LABELS[role], abl[role], color)], bounds=return_bounds(res))
         ax.set_title(f"({letter}) without {role.removeprefix('no_').upper()}", fontsize=9)
     axes[0].set_ylabel(_ylabel(res))
     legend = {}  # one legend for the three panels: each label once
@@ -249,7 +281,7 @@ def fig_greedy_success(res: Results):
     main comparison (CLARS-DQN too is measured on the training map, whichever map it trains on)."""
     cfg = res.config
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
-    plot_runs(ax, res, main_curves(cfg), "greedy_success_rate", window=1)
+    plot_runs(ax, res, main_curves(cfg), "greedy_success_rate", window=1, bounds=(0.0, 1.0))
     ax.set_ylim(-0.02, 1.02)
     ax.set_ylabel(f"greedy success rate on {cfg['train_map']}\n(its first {cfg['eval_tasks']} fixed tasks)")
     ax.set_title(f"Greedy success rate on {cfg['train_map']} during training, measured every "
@@ -335,8 +367,9 @@ def fig_intrinsic_reward(res: Results):
     fig, axes = plt.subplots(1, len(rows), figsize=(3.4 * len(rows), 4.4), squeeze=False)
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.62")  # obstacles (and the goal) grey, as in the other maps
     for (label, run, w), ax in zip(rows, axes[0], strict=True):
-        spread, rr, cc, action = preferred_moves(w * intrinsic_grid(load_intrinsic(res.run_dir(run.id, seed)),
-                                                                    blocked, goal))
+        # rounded: CPU models' float kernels differ in the last bits of r_η, and the PDF keeps them
+        shaping = np.round(w * intrinsic_grid(load_intrinsic(res.run_dir(run.id, seed)), blocked, goal), 5)
+        spread, rr, cc, action = preferred_moves(shaping)
         image = ax.imshow(spread, cmap=cmap, vmin=0)
         move = MOVES[action]
         # angles="xy": (u, v) are (column, row) steps in data coordinates, and rows grow downwards here

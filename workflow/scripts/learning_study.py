@@ -23,10 +23,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from analysis import FLAT_CHANGE, LATE_FRACTION, late_slope
 from pipeline import Run, training_config
 
 from clars.config import load_config
 from clars.io import atomic_write
+from clars.methods import ADDED_KEYS
 
 RUNS = Path("build/study")
 OUT = Path("results/benchmarks")
@@ -127,6 +129,21 @@ SETTINGS = [
     # blank_100k checks on one seed that this setting is that run).
     Setting("blank_100k", "the peer gap", "dqn", PEER_100K, seeds=(0,)),
     Setting("blank_huber_100k", "the peer gap", "dqn", PEER_100K, variant="huber"),
+    # (13)'s best case: its maximiser under exact advantages (+1 at Q's greedy action, -1 elsewhere)
+    # in r_η's place, centred as r_η is, at two small weights, beside PER alone (blank_per_100k).
+    Setting("blank_oracle_w0.02_per_100k", "ARS given its fair chance", "clars_dqn",
+            (*HALF_16, "ars_reward=oracle", "ars_weight=0.02"), ("cl",)),
+    Setting("blank_oracle_w0.005_per_100k", "ARS given its fair chance", "clars_dqn",
+            (*HALF_16, "ars_reward=oracle", "ars_weight=0.005"), ("cl",)),
+    # A learnable (13) set up to learn a reward of the state: a linear head on Q's detached, centred
+    # features (no per-action constant possible), switched on once ε is at its floor (V learns from
+    # the start), at the α_η that saturated the CNN's r_η.
+    Setting("blank_qfeat_late_eta1e-4_per_100k", "ARS given its fair chance", "clars_dqn",
+            (*HALF_16, "ars_reward=q_features", "ars_after_exploration=true", OLD_ETA), ("cl",)),
+    # The curriculum enters its last map with ε at its floor: does restarting ε on each new map help?
+    # Beside fishbone_clars_400k (the same seeds, at the decisive run's budget).
+    Setting("fishbone_clars_restart_eps_400k", "exploration at a stage change", "clars_dqn",
+            ("total_steps=400000", "curriculum_restart_exploration=true"), seeds=(0, 1)),
 ]
 
 
@@ -136,10 +153,10 @@ SETTINGS = [
 def eta_default_init():
     """r_η's output layer at PyTorch's default initialisation, as ExploRS's reward network starts,
     so the features below it get a gradient from the first step (ours starts it at zero)."""
-    import clars.clars_dqn
+    import clars.rewards
     from clars.nets import GridCNN
 
-    clars.clars_dqn.intrinsic_reward_network = lambda size: GridCNN(size, size, 4, bound=True)
+    clars.rewards.cnn_reward = lambda size: GridCNN(size, size, 4, bound=True)
 
 
 def huber():
@@ -270,7 +287,7 @@ def collect(out: Path):
             summary = json.loads((run / "summary.json").read_text())
             expected = load_config(overrides=list(setting.sets))
             read = set(training_config(expected, setting.run)) - {"device"}  # the device changes no result
-            changed = sorted(k for k in read if summary["config"].get(k) != expected[k])
+            changed = sorted(k for k in read if summary["config"].get(k, ADDED_KEYS.get(k)) != expected[k])
             if changed:
                 sys.exit(f"{run}: trained with {changed[0]} = {summary['config'].get(changed[0])!r}, "
                          f"setting {setting.name} gives {expected[changed[0]]!r} now; retrain it or fix the setting")
@@ -281,9 +298,10 @@ def collect(out: Path):
                       **({"variant": setting.variant} if setting.variant else {}),
                       **{k: summary[k] for k in ("env_steps", "episodes", "gradient_steps", "wall", "final_eval")},
                       **{k: summary["config"][k] for k in ("train_frequency", "learning_starts", "batch_size")},
+                      **({"stage_changes": summary["stage_changes"]} if "stage_changes" in summary else {}),
                       "curve": {"env_steps": [p[0] for p in points], "train_seconds": [p[1] for p in points],
                                 "greedy_success_rate": [p[2] for p in points]}}
-            if "r_eta" in summary["parameters"]:
+            if {"r_eta", "r_head"} & set(summary["parameters"]):
                 record["shaping"] = shaping_at_the_end(run, summary["config"]["train_map"])
             path = out / "learning" / setting.name / f"seed{seed}.json"
             path.parent.mkdir(parents=True, exist_ok=True)
@@ -331,6 +349,20 @@ def report_table(runs: dict[str, list[dict]]) -> list[str]:
                         f"| {final['success_rate']:.3f} (of {final['n_tasks']}) "
                         f"| {max(curve, default=float('nan')):.2f} "
                         "| {:.0f} | {:.0f} | {:.0f} |".format(*first_at(run)))
+    return rows
+
+
+def convergence_table(runs: dict[str, list[dict]]) -> list[str]:
+    """Per setting of two seeds or more on a 16×16 map: the convergence criterion (analysis.late_slope)."""
+    rows = [f"| setting | seeds | env steps | greedy SR's change over the last {LATE_FRACTION:.0%} [95% interval] "
+            f"| evaluations | verdict (flat: inside ±{FLAT_CHANGE}) |", "| --- | ---: | ---: | ---: | ---: | --- |"]
+    for name, group in runs.items():
+        if len(group) < 2 or group[0]["final_eval"]["map"] not in ("blank", "rectangular", "fishbone"):
+            continue
+        total = group[0]["env_steps"]
+        slope = late_slope([(r["curve"]["env_steps"], r["curve"]["greedy_success_rate"]) for r in group], total)
+        rows.append(f"| {name} | {len(group)} | {total} | {slope.change:+.3f} [{slope.lo:+.3f}, {slope.hi:+.3f}] "
+                    f"| {slope.n_evaluations} | {slope.verdict} |")
     return rows
 
 
@@ -422,7 +454,9 @@ def report(out: Path):
     text = notes.read_text() if notes.exists() else ""
     begin, end = "<!-- runs:begin (written by learning_study.py report) -->", "<!-- runs:end -->"
     table = "\n".join([begin, *report_table(runs), "", "r_η at the end of each ARS run, on 2000 random states of its "
-                        "map (`shaping_at_the_end`):", "", *shaping_table(runs), end])
+                        "map (`shaping_at_the_end`):", "", *shaping_table(runs), "",
+                        "Has each setting's curve flattened (the convergence criterion, `analysis.late_slope`: its "
+                        "progress evaluations over the last 20% of the run):", "", *convergence_table(runs), end])
     if begin in text:
         text = text[: text.index(begin)] + table + text[text.index(end) + len(end):]
     else:

@@ -27,6 +27,10 @@ TABLE_FORMATS = ("md", "csv", "tex")
 FIGURES = ("fig2_rewards", "fig2_rewards_total", "fig3_weight_sensitivity", "fig4_ablation",
            "fig_greedy_success", "fig_w_r_in", "fig_intrinsic_reward", "fig_trajectories")
 FIGURE_FORMATS = ("png", "pdf")
+# rliable's aggregates beside Table 3 (workflow/scripts/rliable_report.py, its own extra): written by
+# the `rliable` target (`snakemake --cores 1 rliable`), which the default target does not include.
+RLIABLE_TABLES = ("table3_rliable",)
+RLIABLE_FIGURES = ("fig_rliable_profiles",)
 
 # Written into each run folder by the train rule before training starts: the commit of the code
 # the run was trained with (workflow/scripts/provenance.py stamp), read by PROVENANCE.json.

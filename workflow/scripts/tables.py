@@ -14,7 +14,7 @@ import argparse
 import csv
 import io
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import stats
@@ -35,7 +35,9 @@ from clars.io import atomic_write
 
 MIB = 2**20  # the one memory unit of the project's tables and benchmark
 CI_NOTE = ("Mean over seeds {seeds} with its 95% t interval [lo, hi] (Student-t, n-1 degrees of freedom; "
-           "with one seed, the mean alone).")  # ASCII only: the notes are LaTeX captions too
+           "with one seed, the mean alone), cut to the values the quantity can take (a rate or SPL within "
+           "[0, 1], a length or time at least 0; the truth lies inside, so the cut keeps the coverage).")
+# (ASCII only: the notes are LaTeX captions too.)
 # Tables 4 and 5 time the pipeline's own runs; CLAIMS.md times the same methods with `clars bench`.
 # Both are kept (the tables need no benchmark), and each says which it shows.
 PIPELINE_TIMING = ("Measure: the pipeline's own training jobs (summary.json wall: the training loop without its greedy "
@@ -54,6 +56,16 @@ class Column:
     header: str
     fmt: str = ""  # format spec of a number, e.g. ".1f"
     scale: float = 1.0  # shown value = stored value × scale (a success rate as a percentage)
+    bounds: tuple = (None, None)  # the values it can take (stored units): an interval is clipped to them
+
+    def within(self, value):
+        """An estimate's interval clipped to ``bounds``. The true value lies inside them, so clipping
+        drops only impossible values and keeps the interval's coverage."""
+        if not isinstance(value, Estimate) or self.bounds == (None, None):
+            return value
+        low = -math.inf if self.bounds[0] is None else self.bounds[0]
+        high = math.inf if self.bounds[1] is None else self.bounds[1]
+        return replace(value, lo=min(max(value.lo, low), high), hi=max(min(value.hi, high), low))
 
 
 @dataclass
@@ -81,6 +93,7 @@ def _number(x, column: Column) -> str:
 
 def cell_text(value, column: Column) -> str:
     """A cell as the Markdown and LaTeX show it."""
+    value = column.within(value)
     if isinstance(value, Estimate):
         if value.n == 1 or math.isnan(value.lo):
             return _number(value.mean, column)
@@ -122,7 +135,7 @@ def to_csv(table: Table) -> str:
     for row in table.rows:
         out = []
         for c in table.columns:
-            value = row.get(c.key)
+            value = c.within(row.get(c.key))
             if c.key not in estimates:
                 out.append(_raw(value.mean if isinstance(value, Estimate) else value))
             elif isinstance(value, Estimate):
@@ -168,9 +181,12 @@ def write_table(table: Table, out_dir) -> list[Path]:
 
 # ---- the tables ------------------------------------------------------------------------------------
 
-SR = Column("sr", "SR (%)", ".1f", 100.0)
-APL = Column("apl", "APL (steps)", ".1f")
-SPL = Column("spl", "SPL", ".3f")
+def path_columns(max_steps: int, prefix: str = "", where: str = "") -> list[Column]:
+    """SR, APL and SPL columns (a failure's path counts as max_steps, so APL lies in [0, max_steps])."""
+    suffix = f" {where}" if where else ""
+    return [Column(prefix + "sr", f"SR (%){suffix}", ".1f", 100.0, (0.0, 1.0)),
+            Column(prefix + "apl", f"APL (steps){suffix}", ".1f", bounds=(0.0, float(max_steps))),
+            Column(prefix + "spl", f"SPL{suffix}", ".3f", bounds=(0.0, 1.0))]
 METRICS = (("sr", "success_rate"), ("apl", "average_path_length"), ("spl", "spl"))
 
 
@@ -186,7 +202,7 @@ def _scores(res: Results, run_id: str, layouts, prefix: str = "") -> dict:
 def table2_training(res: Results) -> Table:
     train_map = res.config["train_map"]
     t = _table(res, "table2_training", f"Table 2. Performance on the training environment ({train_map}).",
-               [Column("method", "Method"), Column("run", "Run"), SR, APL, SPL],
+               [Column("method", "Method"), Column("run", "Run"), *path_columns(res.config["max_steps"])],
                ["SR: success rate; APL: average path length, a failure counted as max_steps "
                 f"({res.config['max_steps']}); SPL: success weighted by optimal/actual path length. "
                 f"Greedy policy on the fixed task set maps/{train_map}.tasks.csv."])
@@ -198,7 +214,7 @@ def table2_training(res: Results) -> Table:
 def table3_unseen(res: Results) -> Table:
     unseen = unseen_layouts(res.config)
     t = _table(res, "table3_unseen", "Table 3. Performance on the unseen environments.",
-               [Column("layout", "Layout"), Column("method", "Method"), SR, APL, SPL],
+               [Column("layout", "Layout"), Column("method", "Method"), *path_columns(res.config["max_steps"])],
                [f"'mean' averages each seed's scores over the {len(unseen)} unseen layouts ({', '.join(unseen)}) "
                 "before the interval over seeds is taken. Metrics as in Table 2."])
     for group in ["mean", *unseen]:
@@ -227,10 +243,12 @@ def overhead(res: Results, run_id: str, reference_id: str, value) -> Estimate:
 
 def table4_time(res: Results) -> Table:
     t = _table(res, "table4_time", "Table 4. Training time per 100 episodes.",
-               [Column("method", "Method"), Column("run", "Run"), Column("seconds", "s / 100 episodes", ".2f"),
-                Column("overhead", "overhead vs DQN (%)", ".1f"), Column("paper_seconds", "paper s", ".2f"),
+               [Column("method", "Method"), Column("run", "Run"),
+                Column("seconds", "s / 100 episodes", ".2f", bounds=(0.0, None)),
+                Column("overhead", "overhead vs DQN (%)", ".1f", bounds=(-100.0, None)),
+                Column("paper_seconds", "paper s", ".2f"),
                 Column("paper_overhead", "paper overhead (%)", ".1f"),
-                Column("seconds_per_10k_steps", "s / 10k env steps", ".2f")],
+                Column("seconds_per_10k_steps", "s / 10k env steps", ".2f", bounds=(0.0, None))],
                [PIPELINE_TIMING.format(claims="time claims (T4-time, T4-baselines)"),
                 "Every run lasts the same number of environment steps, but episodes end early at a collision, "
                 "so a method's episodes are not as long as another's: the last column is the time per "
@@ -251,8 +269,8 @@ def table4_time(res: Results) -> Table:
 def table5_ars_breakdown(res: Results) -> Table:
     run = ars_dqn_main(res.config)
     t = _table(res, "table5_ars_breakdown", f"Table 5. ARS-DQN ({run.id}) training time per 100 episodes, by part.",
-               [Column("part", "Part"), Column("seconds", "s / 100 episodes", ".2f"),
-                Column("share", "% of total", ".1f"), Column("paper_seconds", "paper s", ".2f"),
+               [Column("part", "Part"), Column("seconds", "s / 100 episodes", ".2f", bounds=(0.0, None)),
+                Column("share", "% of total", ".1f", bounds=(0.0, 100.0)), Column("paper_seconds", "paper s", ".2f"),
                 Column("paper_share", "paper %", ".1f")],
                ["ARS-specific: r_eta's forward passes while acting, the meta-gradient and critic updates "
                 "(summary wall.ars); DQN network: the Q-network's forward passes while acting and its gradient "
@@ -304,7 +322,7 @@ def table7_ablation(res: Results) -> Table:
     train_map, unseen = res.config["train_map"], unseen_layouts(res.config)
     cols = [Column("model", "Model"), Column("run", "Run")]
     for prefix, where in (("train_", train_map), ("unseen_", "unseen")):
-        cols += [Column(prefix + c.key, f"{c.header} {where}", c.fmt, c.scale) for c in (SR, APL, SPL)]
+        cols += path_columns(res.config["max_steps"], prefix, where)
     t = _table(res, "table7_ablation", "Table 7. Ablations of CLARS-DQN.", cols,
                [f"Training environment: {train_map}; unseen: mean over {', '.join(unseen)}. Without CL, "
                 f"CLARS-DQN is ARS-DQN at w = {weight_tag(res.config['ars_weight'])}."])
@@ -320,9 +338,9 @@ def table_s1_weight_sensitivity(res: Results) -> Table:
                [Column("method", "Method"), Column("w", "w", "g"), Column("run", "Run"),
                 Column("final_return_ex", "final return (r_ex)", ".3f"),
                 Column("final_return_total", "final return (total)", ".3f"),
-                Column("train_sr", f"SR {train_map} (%)", ".1f", 100.0),
-                Column("unseen_sr", "SR unseen (%)", ".1f", 100.0),
-                Column("final_w_r_in", "final |w r_in|", ".4f")],
+                Column("train_sr", f"SR {train_map} (%)", ".1f", 100.0, (0.0, 1.0)),
+                Column("unseen_sr", "SR unseen (%)", ".1f", 100.0, (0.0, 1.0)),
+                Column("final_w_r_in", "final |w r_in|", ".4f", bounds=(0.0, None))],
                [f"Final return: mean episode return over the last {window} training episodes; r_ex is the "
                 "environment's reward alone (comparable across methods), total adds the shaping term the "
                 "method trained on. |w r_in|: absolute episode mean of w times the learned intrinsic "

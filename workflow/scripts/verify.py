@@ -18,6 +18,8 @@ from claims import write_claims
 from pipeline import all_runs, keys_not_read, read_yaml, training_config
 from tables import write_tables
 
+from clars.methods import ADDED_KEYS
+
 MAX_DIFF_LINES = 40  # of each differing file's diff
 
 
@@ -44,8 +46,8 @@ def check_run_configs(res: Results) -> list[str]:
     for run in all_runs(res.config).values():
         expected = training_config(res.config, run)
         for seed in res.seeds:
-            got = {k: v for k, v in res.summary(run.id, seed)["config"].items()
-                   if k not in keys_not_read(run.method, run.off)}
+            trained = {**ADDED_KEYS, **res.summary(run.id, seed)["config"]}  # a key added later: its old value
+            got = {k: v for k, v in trained.items() if k not in keys_not_read(run.method, run.off)}
             wrong = sorted(k for k in expected.keys() | got.keys() if expected.get(k) != got.get(k))
             if wrong:
                 k = wrong[0]
@@ -55,29 +57,41 @@ def check_run_configs(res: Results) -> list[str]:
     return problems
 
 
-README_BEGIN, README_END = "<!-- tables:begin (written by verify.py --fix-readme) -->", "<!-- tables:end -->"
 README_TABLES = ("table2_training", "table3_unseen")
 
 
-def readme_block(tables_dir: Path) -> str:
-    """What the README shows between its markers: the pinned Tables 2 and 3, as generated."""
-    return "\n\n".join((tables_dir / f"{name}.md").read_text().strip() for name in README_TABLES)
+def readme_blocks(results: Path) -> dict[str, str]:
+    """What the README shows between its markers, by block name, as generated from ``results``:
+    CLAIMS.md's count of verdicts (on the first screen), and the pinned Tables 2 and 3."""
+    counts = next(line for line in (results / "CLAIMS.md").read_text().splitlines() if line.startswith("**"))
+    tables = "\n\n".join((results / "tables" / f"{name}.md").read_text().strip() for name in README_TABLES)
+    return {"verdict": f"{counts} Claim by claim: [`results/CLAIMS.md`](results/CLAIMS.md).", "tables": tables}
 
 
-def readme_problems(readme: Path, tables_dir: Path, fix: bool) -> list[str]:
-    """The README's copy of Tables 2 and 3 must be the generated one (``fix`` rewrites it)."""
-    text = readme.read_text()
-    if README_BEGIN not in text or README_END not in text:
-        return [f"{readme}: no {README_BEGIN} ... {README_END} block for the pinned tables"]
-    head, rest = text.split(README_BEGIN, 1)
-    shown, tail = rest.split(README_END, 1)
-    block = readme_block(tables_dir)
-    if shown.strip() == block:
-        return []
+def markers(name: str) -> tuple[str, str]:
+    return f"<!-- {name}:begin (written by verify.py --fix-readme) -->", f"<!-- {name}:end -->"
+
+
+def readme_problems(readme: Path, results: Path, fix: bool) -> list[str]:
+    """The README's copies of the verdict count and of Tables 2 and 3 must be the generated ones
+    (``fix`` rewrites them)."""
+    text, problems = readme.read_text(), []
+    for name, block in readme_blocks(results).items():
+        begin, end = markers(name)
+        if begin not in text or end not in text:
+            problems.append(f"{readme}: no {begin} ... {end} block")
+            continue
+        head, rest = text.split(begin, 1)
+        shown, tail = rest.split(end, 1)
+        if shown.strip() == block:
+            continue
+        if fix:
+            text = f"{head}{begin}\n{block}\n{end}{tail}"
+        else:
+            problems.append(f"{readme}: its {name} block differs from {results}; run verify.py with --fix-readme")
     if fix:
-        readme.write_text(f"{head}{README_BEGIN}\n{block}\n{README_END}{tail}")
-        return []
-    return [f"{readme}: its Tables 2 and 3 differ from {tables_dir}; run verify.py with --fix-readme"]
+        readme.write_text(text)
+    return problems
 
 
 def verify(results_dir, tmp_dir) -> list[str]:
@@ -107,7 +121,7 @@ def main(argv=None):
     args = parser.parse_args(argv)
     problems = verify(args.results, args.tmp)
     if args.readme:
-        problems += readme_problems(Path(args.readme), Path(args.results) / "tables", args.fix_readme)
+        problems += readme_problems(Path(args.readme), Path(args.results), args.fix_readme)
     for problem in problems:
         print(problem)
     if problems:
