@@ -58,6 +58,13 @@ Options the learning study measured (learning.md, items 15 and 16; each a config
   floor (ExploRS switches its learned reward on late); the critic V learns from the start, so
   (13)'s first advantages come from a fitted V.
 * ``curriculum_restart_exploration``: on each new curriculum map ε starts its schedule over.
+
+What they showed on blank (3 seeds, item 15): the oracle learns no faster than PER alone (at a
+larger weight slower), so nothing (13) can learn speeds up this task; ``q_features`` with the late
+start learns a reward of the state (its best move a shortest-path move in 82-86% of states) and
+learns as PER alone does. It is the decisive run's r (with ``ars_after_exploration`` and α_η =
+1e-4); the default stays ``network`` until the pinned runs are retrained. Restarting ε at a stage
+change did not help (item 16).
 """
 
 from __future__ import annotations

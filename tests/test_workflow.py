@@ -6,8 +6,8 @@ statistics and verdict rules are tested in tests/test_claims.py."""
 import copy
 import csv
 import json
-import re
 import os
+import re
 import subprocess
 import sys
 import warnings

@@ -42,13 +42,13 @@ train_map: fishbone        # paper section 4: the baselines (and the last curric
 
 # ---- ARS, adaptive reward shaping (sections 3.1, 3.2; ExploRS, Devidze et al. 2022) ----
 ars_weight: 0.1            # paper section 4.1: w ∈ {0.1, 0.3, 0.5} studied; ours: 0.1 as the default
-ars_learning_rate: 0.00001  # ours: α_η; at 1e-4, (13) drove r_η to ±1 per action in every state on 2 of 3 seeds, which then ended at 0.85 and 0.52 greedy success on blank against ≥ 0.96 for PER alone (results/benchmarks/learning.md item 10); at 1e-5 r_η stays unsaturated and ARS-DQN learns blank as PER alone does
+ars_learning_rate: 0.00001  # ours: α_η (with q_features, the decisive run's r, 0.0001: learning.md item 15); at 1e-4, (13) drove r_η to ±1 per action in every state on 2 of 3 seeds, which then ended at 0.85 and 0.52 greedy success on blank against ≥ 0.96 for PER alone (results/benchmarks/learning.md item 10); at 1e-5 r_η stays unsaturated and ARS-DQN learns blank as PER alone does
 critic_learning_rate: 0.0005  # ours: same as the Q-network
 ars_update_every: 8        # ours: N_r as Q gradient steps per η (and critic) step; section 3.4 updates η less often than Q
 ars_window: 4096           # ref: ExploRS updates η on recent on-policy data; ours: (13) and (16) sample the last 4096 stored transitions
 tau_min: 0.05              # ours: floor of the softmax temperature τ = ε (section 3.1), ε's own final value
-ars_reward: network        # paper section 3.1: r_η is a network (the shared CNN); q_features and oracle are the learning study's candidates (learning.md item 15)
-ars_after_exploration: false  # ours: η learns and shapes from the start; true waits until ε first reaches its floor, as ExploRS switches its learned reward on late (learning.md item 15)
+ars_reward: network        # paper section 3.1: r_η is a network (the shared CNN). ours: decided for the decisive run (issue 21): q_features, the only r_η that learned a reward of the state (r's best move a shortest-path move in 82-86% of states against 49% for the best fixed move) and learned blank as PER alone did (0.961 vs 0.970); kept here until the pinned runs are retrained (learning.md item 15)
+ars_after_exploration: false  # ours: decided for the decisive run with q_features: true (the shaping and (13) start once ε first reaches its floor, as ExploRS switches its learned reward on late; learning.md item 15)
 
 # ---- PER, prioritized replay (section 3.2; Schaul et al. 2016) ----
 per_alpha: 0.6             # ref: Schaul et al. 2016, proportional variant
@@ -60,7 +60,7 @@ curriculum_stages: [blank, rectangular, fishbone]  # paper section 4
 curriculum_eval_every: 2000  # ours: N_e of Algorithm 1 in environment steps (not episodes), between stage evaluations
 curriculum_eval_tasks: 100  # paper Algorithm 1: 100 random test cases
 curriculum_threshold: 0.8   # paper section 3.3: 80% success
-curriculum_restart_exploration: false  # ours: ε keeps its one schedule across stage changes; true restarts it on each new map (learning.md item 16)
+curriculum_restart_exploration: false  # ours: ε keeps its one schedule across stage changes: restarting it on each new map entered fishbone later and learned it no faster (first SR 0.8 142000 / 180000 steps after entering vs 158000 / 156000; learning.md item 16)
 
 # ---- baselines ----
 iddqn_weight: 0.1          # paper section 4.1: w ∈ {0.1, 0.3, 0.5}; ours: 0.1 default, as for ARS

@@ -430,7 +430,8 @@ class Claims:
             return Row(id_, statistic, kind, readings, verdict)
         edge = {"direction": "0", "differs": f"{no_difference:g}"}.get(kind, "an edge of the band")
         return Row(id_, statistic, kind, readings, verdict,
-                   f"interval too wide: it contains {edge}; {self.lean(kind, readings[0].estimate, bounds, no_difference)}")
+                   f"interval too wide: it contains {edge}; "
+                   f"{self.lean(kind, readings[0].estimate, bounds, no_difference)}")
 
     @staticmethod
     def lean(kind, est: Estimate, bounds, no_difference: float) -> str:
@@ -498,7 +499,8 @@ class Claims:
         row = self.row(id_, statistic, "direction", [Reading("", "steps", est, bound=bound)], gate)
         if gate:
             return row
-        missed = [f"{self.label(run)} in {sum(reached[run])}/{self.n_seeds} seeds" for run in (faster, slower) if cut[run]]
+        missed = [f"{self.label(run)} in {sum(reached[run])}/{self.n_seeds} seeds"
+                  for run in (faster, slower) if cut[run]]
         if not any(reached[faster]) and not any(reached[slower]):
             row.verdict, row.reason = INCONCLUSIVE, "target not reached: by no run of either configuration"
         elif row.verdict != INCONCLUSIVE:
@@ -586,7 +588,8 @@ class Claims:
                   "Among the baselines, EPPE-DQN performs the worst—only marginally better than vanilla DQN.",
                   [*(self.row(f"F2-EPPE-{m}", f"final return({LABELS[m]}) − final return(EPPE-DQN)", "direction",
                               [Reading("", "return", self.difference([self.main[m], self.main["eppe_dqn"]], final))],
-                              self.gates(final=[self.main[m], self.main["eppe_dqn"]])) for m in shaping if m != "eppe_dqn"),
+                              self.gates(final=[self.main[m], self.main["eppe_dqn"]]))
+                     for m in shaping if m != "eppe_dqn"),
                    self.row("F2-EPPE-dqn", f"final return(EPPE-DQN) − final return(DQN), in the band (0, δ], "
                             f"δ = {self.delta:g} (\"only marginally better\")", "band",
                             [Reading("", "return", self.difference([self.main["eppe_dqn"], self.main["dqn"]], final))],
@@ -649,8 +652,8 @@ class Claims:
         sr_pp = self.difference([clars, other], self.sr(layouts), scale=100.0)
         sr_rel = self.ratio(clars, other, self.sr(layouts), lambda r: 100.0 * (r - 1.0))
         apl = self.ratio(clars, other, self.apl(layouts), lambda r: 100.0 * (1.0 - r))
-        return [self.row(f"{tag_}-SR", f"SR gain over {LABELS[best]}, pp or relative %, band [{band(paper['sr'])[0]:g}, "
-                         f"{band(paper['sr'])[1]:g}]", "band",
+        return [self.row(f"{tag_}-SR", f"SR gain over {LABELS[best]}, pp or relative %, band "
+                         f"[{band(paper['sr'])[0]:g}, {band(paper['sr'])[1]:g}]", "band",
                          [Reading("pp", "pp", sr_pp, paper["sr"]), Reading("relative", "%", sr_rel, paper["sr"])],
                          gate, band(paper["sr"])),
                 self.row(f"{tag_}-APL", f"APL reduction against {LABELS[best]}, %, band [{band(paper['apl'])[0]:g}, "
@@ -800,7 +803,8 @@ class Claims:
         statistic = (f"training seconds until greedy SR ≥ {SOLVED_SR:.0%} on {self.train_map}: DQN − ARS-DQN "
                      "(the per-step overhead included)")
         if not self.has_greedy_curves([ars, dqn]):
-            return self.not_tested("T4-offset", statistic, "no data: metrics.jsonl has no greedy_success_rate evaluations")
+            return self.not_tested("T4-offset", statistic,
+                                   "no data: metrics.jsonl has no greedy_success_rate evaluations")
         seconds, reached = {}, {}
         for run in (ars, dqn):
             per_seed = [self.steps_to(run.id, s, SOLVED_SR) for s in self.res.seeds]
@@ -1065,7 +1069,8 @@ class Claims:
             parts.append(f"{self.label(run)} {spread.mean():.4f}")
         return (f"Was ARS active? w times r_η's spread over the actions at the visited states, mean of each run's "
                 f"last {self.cfg['smoothing_window']} episodes, over seeds: {'; '.join(parts)}, against the step "
-                f"penalty λ3 = {step_penalty:g}: below it, ARS re-ranks a state's actions by less than one step's cost.")
+                f"penalty λ3 = {step_penalty:g}: below it, ARS re-ranks a state's actions by less than one step's "
+                "cost.")
 
 
 def rows(claims: list[Claim]) -> list[Row]:

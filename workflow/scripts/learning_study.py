@@ -400,14 +400,17 @@ def figure(runs: dict[str, list[dict]], path: Path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    maps = sorted({run["final_eval"]["map"] for group in runs.values() for run in group},
-                  key=lambda m: list(MAP_TITLES).index(m) if m in MAP_TITLES else len(MAP_TITLES))
+    def panel_of(group):  # per map, the ARS questions apart from the rest: few enough curves to tell apart
+        return group[0]["final_eval"]["map"], "ARS" in group[0]["question"].split()  # not "CLARS-DQN's parts"
+
+    order = lambda m: list(MAP_TITLES).index(m) if m in MAP_TITLES else len(MAP_TITLES)  # noqa: E731
+    maps = sorted({panel_of(group) for group in runs.values()}, key=lambda panel: (order(panel[0]), panel[1]))
     fig, axes = plt.subplots(2, len(maps), figsize=(5.5 * len(maps), 8.5), squeeze=False)
     drawn = [0] * len(maps)  # settings drawn per panel so far: colours repeat across panels, not within one
     curriculum = [False] * len(maps)  # whether a panel has a run whose curriculum is on
     settings = {s.name: s for s in SETTINGS}  # `runs` is `kept`'s: by setting name
     for name, group in runs.items():
-        col = maps.index(group[0]["final_eval"]["map"])
+        col = maps.index(panel_of(group))
         by_curriculum = settings[name].run.has_curriculum
         curriculum[col] |= by_curriculum
         k = drawn[col]
@@ -423,8 +426,8 @@ def figure(runs: dict[str, list[dict]], path: Path):
             mean = np.mean([np.interp(grid, x, y) for x, y in curves], axis=0)
             ax.plot(grid, mean, color=color, lw=2, label=f"{name} ({len(group)} seed{'s' * (len(group) > 1)}"
                     + ("; curriculum: its stages first)" if by_curriculum else ")"))
-    for col, name in enumerate(maps):
-        title = f"trained and evaluated on {MAP_TITLES.get(name, name)}"
+    for col, (name, ars) in enumerate(maps):
+        title = f"trained and evaluated on {MAP_TITLES.get(name, name)}" + ("; the ARS questions" if ars else "")
         if curriculum[col]:  # its curve is on this map from the first step, its training is not
             title = (f"evaluated on {MAP_TITLES.get(name, name)}; trained on it\n"
                      "(curriculum runs, as marked: on their stages first)")
