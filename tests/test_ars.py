@@ -13,6 +13,7 @@ from clars import clars_dqn, dqn
 from clars.clars_dqn import ARS, Switches, meta_gradient_loss
 from clars.common import METRICS, Episode, cpu_model
 from clars.config import load_config
+from clars.evaluate import load_intrinsic
 from clars.learner import Clock
 from clars.nets import GridCNN
 from clars.rewards import OracleReward, QFeatureReward, spread
@@ -111,6 +112,12 @@ def test_ars_after_exploration_shapes_and_learns_only_once_epsilon_is_at_its_flo
     assert all(r["w_r_in"] == 0 and r["w_r_spread"] == 0 and r["loss_eta"] is None for r in before)
     assert any(r["loss_critic"] is not None for r in before)  # V learns from the start
     assert all(r["loss_eta"] is not None for r in after)
+    # a finished run's reward is read back as the same function of the state (record, figures, study)
+    loaded = load_intrinsic(tmp_path / "run")
+    assert isinstance(loaded, QFeatureReward) and loaded.head.weight.abs().sum() > 0
+    labels = random_labels(np.random.default_rng(3), 8)
+    with torch.inference_mode():
+        assert loaded(labels).shape == (8, 4) and loaded(labels).abs().max() < 1
 
 
 def test_restarting_exploration_sets_epsilon_back_at_each_stage_change(tmp_path):
