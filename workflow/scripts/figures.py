@@ -366,25 +366,28 @@ def fig_intrinsic_reward(res: Results):
     goal = tasks[0, 2:4]
     fig, axes = plt.subplots(1, len(rows), figsize=(3.4 * len(rows), 4.4), squeeze=False)
     cmap = plt.get_cmap("viridis").with_extremes(bad="0.62")  # obstacles (and the goal) grey, as in the other maps
-    for (label, run, w), ax in zip(rows, axes[0], strict=True):
-        # rounded: CPU models' float kernels differ in the last bits of r_η, and the PDF keeps them
-        shaping = np.round(w * intrinsic_grid(load_intrinsic(res.run_dir(run.id, seed)), blocked, goal), 5)
-        spread, rr, cc, action = preferred_moves(shaping)
-        image = ax.imshow(spread, cmap=cmap, vmin=0)
+    # rounded: CPU models' float kernels differ in the last bits of r_η, and the PDF keeps them
+    shown = [preferred_moves(np.round(w * intrinsic_grid(load_intrinsic(res.run_dir(run.id, seed)), blocked, goal), 5))
+             for _, run, w in rows]
+    top = max(float(np.nanmax(spread)) for spread, *_ in shown) or 1e-5  # one colour scale for every panel
+    for (label, _, _), ax, (spread, rr, cc, action) in zip(rows, axes[0], shown, strict=True):
+        same_everywhere = len(set(action.tolist())) <= 1  # a preference per action, not a reward of the state
+        image = ax.imshow(spread, cmap=cmap, vmin=0, vmax=top)
         move = MOVES[action]
         # angles="xy": (u, v) are (column, row) steps in data coordinates, and rows grow downwards here
         ax.quiver(cc, rr, move[:, 1], move[:, 0], angles="xy", scale_units="xy", scale=1 / 0.7, pivot="middle",
                   width=0.012, headwidth=3.5, headlength=3.5, headaxislength=3, color="white", edgecolor="k",
                   linewidth=0.5)
         ax.plot(goal[1], goal[0], marker="*", color="gold", ms=13, mec="k")
-        ax.set_title(label, fontsize=9)
+        ax.set_title(label + ("\n(the same move everywhere)" if same_everywhere else ""), fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])
-        fig.colorbar(image, ax=ax, orientation="horizontal", shrink=0.85, pad=0.05,
-                     label="max − min over the moves of w·r_η")
-    fig.suptitle(f"Learned intrinsic reward on {cfg['train_map']} (seed {seed}), goal ★ fixed, the agent at every "
-                 "free cell\narrow: the move w·r_η rewards most; colour: by how much more than the move it rewards "
-                 "least; grey: obstacles", fontsize=9, y=1.0)
+    fig.colorbar(image, ax=axes[0].tolist(), orientation="horizontal", shrink=0.5, pad=0.05,
+                 label="max − min over the moves of w·r_η (one scale for every panel)")
+    fig.suptitle(f"Learned intrinsic reward on {cfg['train_map']} (seed {seed}, trained {cfg['total_steps']:,} "
+                 f"environment steps), goal ★ fixed, the agent at every free cell\narrow: the move w·r_η rewards "
+                 "most; colour: by how much more than the move it rewards least; grey: obstacles",
+                 fontsize=9, y=1.02)
     return fig
 
 

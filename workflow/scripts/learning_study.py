@@ -50,6 +50,8 @@ OLD_ETA = "ars_learning_rate=0.0001"
 # Half-length 16x16 runs for CLARS-DQN's parts: ε still reaches its floor at 40000 steps (PER's β
 # anneals over the shorter run).
 HALF_16 = ("total_steps=100000", "exploration_fraction=0.4", "train_map=blank")
+# ARS as the decisive run sets it (learning.md item 15): a linear head on Q's features, from ε's floor.
+FINAL_ARS = ("ars_reward=q_features", "ars_after_exploration=true", "ars_learning_rate=0.0001")
 # `clars bench --peer --steps 100000`'s run of our DQN.
 PEER_100K = ("train_map=blank", "total_steps=100000", "checkpoint_every=100000")
 # The first 16x16 runs: the learner before the replay-ratio question.
@@ -144,6 +146,9 @@ SETTINGS = [
     # Beside fishbone_clars_400k (the same seeds, at the decisive run's budget).
     Setting("fishbone_clars_restart_eps_400k", "exploration at a stage change", "clars_dqn",
             ("total_steps=400000", "curriculum_restart_exploration=true"), seeds=(0, 1)),
+    # The budget rule's probe (issue 21): CLARS-DQN with the learner of item 15 at 400000 steps.
+    Setting("fishbone_clars_final_400k", "the decisive run's budget (probe)", "clars_dqn",
+            ("total_steps=400000", *FINAL_ARS), seeds=(0, 1)),
 ]
 
 
