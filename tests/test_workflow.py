@@ -596,9 +596,13 @@ def test_a_collision_is_drawn_on_the_edge_the_agent_ran_into():
     figures.plt.close(fig)
 
 
-def test_example_tasks_are_the_longest():
+def test_example_tasks_are_those_the_methods_differ_on_then_the_longest():
     tasks = np.array([[0, 0, 1, 1, 5], [0, 0, 2, 2, 9], [0, 0, 3, 3, 9], [0, 0, 4, 4, 1], [0, 0, 5, 5, 7]])
-    assert figures.example_tasks(tasks, 3)[:, 4].tolist() == [9, 9, 7]
+    agree = np.zeros((3, 5), bool)
+    assert figures.example_tasks(tasks, agree, 3)[:, 4].tolist() == [9, 9, 7]  # no difference: the longest
+    differ = agree.copy()
+    differ[0, 3] = differ[1, 0] = differ[2, 0] = True  # task 3 solved by one method of 3, task 0 by two
+    assert figures.example_tasks(tasks, differ, 3)[:, 4].tolist() == [5, 9, 1]  # both split ones, then the longest
 
 
 # ---- provenance -----------------------------------------------------------------------------------

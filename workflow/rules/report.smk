@@ -40,7 +40,9 @@ FIGURE_INPUTS = {
     "fig_intrinsic_reward": [f for run in [ABLATION["full"], *ARS_SENSITIVITY] for f in FIRST_SEED_MODELS[run.id]]
     + [pipeline.map_file(config["train_map"]), pipeline.tasks_file(config["train_map"])],
     "fig_trajectories": [f for run in MAIN.values() for f in FIRST_SEED_MODELS[run.id]]
-    + [f for layout in pipeline.unseen_layouts(config) for f in (pipeline.map_file(layout), pipeline.tasks_file(layout))],
+    + [f for layout in pipeline.unseen_layouts(config) for f in (pipeline.map_file(layout), pipeline.tasks_file(layout))]
+    + [f"{R}/eval/{run.id}/seed{ROLLOUT_SEED}/{layout}.json" for run in MAIN.values()
+       for layout in pipeline.unseen_layouts(config)],  # which tasks the methods differ on
 }
 
 

@@ -391,9 +391,21 @@ def fig_intrinsic_reward(res: Results):
     return fig
 
 
-def example_tasks(tasks: np.ndarray, n: int = N_TRAJECTORIES) -> np.ndarray:
-    """The ``n`` tasks with the longest optimal paths (the first of equals), in file order."""
-    order = np.argsort(-tasks[:, 4], kind="stable")[:n]
+def evaluated_tasks(res: Results, runs: list, seed: int, layout: str) -> tuple[np.ndarray, np.ndarray]:
+    """The tasks the runs were evaluated on in ``layout`` (start, goal, optimal length: one row each)
+    and each run's greedy outcome on them, (runs, tasks), from the eval files."""
+    evaluated = [res.eval(run.id, seed, layout)["tasks"] for run in runs]
+    tasks = np.array([[*t["start"], *t["goal"], t["optimal_length"]] for t in evaluated[0]])
+    return tasks, np.array([[t["success"] for t in each] for each in evaluated])
+
+
+def example_tasks(tasks: np.ndarray, successes: np.ndarray, n: int = N_TRAJECTORIES) -> np.ndarray:
+    """``n`` tasks on which the methods differ, in file order: ``successes`` (methods, tasks) are their
+    greedy outcomes (the eval files'); first the tasks some but not all methods solve, the most
+    evenly split first, then the longest optimal paths (the first of equals)."""
+    solved = successes.sum(axis=0)
+    split = np.minimum(solved, len(successes) - solved)  # 0 where every method agrees
+    order = np.lexsort((np.arange(len(tasks)), -tasks[:, 4], -split))[:n]
     return tasks[np.sort(order)]
 
 
@@ -424,11 +436,12 @@ def fig_trajectories(res: Results):
                              layout="constrained")
     task_colors = plt.get_cmap("Set1").colors
     offsets = (np.arange(N_TRAJECTORIES) - (N_TRAJECTORIES - 1) / 2) * 0.2
+    shown = {layout: example_tasks(*evaluated_tasks(res, list(main.values()), seed, layout)) for layout in unseen}
     for row, (method, run) in enumerate(main.items()):
         q_net, summary = load_policy(res.run_dir(run.id, seed))
         cfg = summary["config"]
-        for col, (layout, (blocked, tasks)) in enumerate(layouts.items()):
-            tasks = example_tasks(tasks)
+        for col, (layout, (blocked, _)) in enumerate(layouts.items()):
+            tasks = shown[layout]
             out = run_greedy(q_net, blocked, tasks[:, 0:2], tasks[:, 2:4], int(cfg["max_steps"]), rewards_of(cfg),
                              keep_steps=True)
             ax = axes[row, col]
@@ -440,14 +453,15 @@ def fig_trajectories(res: Results):
                           outcome, last_action)
             ax.set_xticks([])
             ax.set_yticks([])
-            ax.set_xlabel(f"{int(out.success.sum())} of {len(tasks)} reached the goal", fontsize=7)
+            ax.set_xlabel(f"{int(out.success.sum())} of {len(tasks)} reached the goal", fontsize=9)
             if row == 0:
-                ax.set_title(layout, fontsize=9)
+                ax.set_title(layout, fontsize=10)
             if col == 0:
-                ax.set_ylabel(LABELS[method], fontsize=9)
-    fig.suptitle(f"Greedy paths on the unseen layouts (seed {seed}; each layout's {N_TRAJECTORIES} longest tasks, "
-                 "one colour each): ○ start, ★ goal, line: the cells visited; × a collision (on the edge the agent "
-                 "ran into), □ out of steps; grey: obstacles", fontsize=9)
+                ax.set_ylabel(LABELS[method], fontsize=10)
+    fig.suptitle(f"Greedy paths on the unseen layouts (seed {seed}, trained on {res.config['train_map']}): per "
+                 f"layout the {N_TRAJECTORIES} tasks on which the methods' outcomes differ most (then the longest), "
+                 "one colour each\n○ start, ★ goal, line: the cells visited; × a collision (on the edge the agent "
+                 "ran into), □ out of steps; grey: obstacles", fontsize=10)
     return fig
 
 
