@@ -78,6 +78,7 @@ import torch.nn.functional as F
 
 from clars.common import (
     Collector,
+    Extras,
     Latest,
     RunDir,
     Timers,
@@ -157,16 +158,17 @@ class ARS:
             self.eta_optimizer = adam(self.r_eta.parameters(), cfg["ars_learning_rate"])
             self.critic_optimizer = adam(self.critic.parameters(), cfg["critic_learning_rate"])
         self.starts_at = cfg["exploration_fraction"] * cfg["total_steps"] if cfg["ars_after_exploration"] else 0
-        self.acting = {"r_in": self._stored_r_in,
-                       "r_spread": lambda labels, q_values, actions, epsilon: spread(self.r_eta(labels))}
+        self.acting = Extras(("r_in", "r_spread"), self._while_acting)
 
     @property
     def on(self) -> bool:
         return self.clock.env_steps >= self.starts_at
 
-    def _stored_r_in(self, labels, q_values, actions, epsilon):
-        r_in = behaviour_centred(self.r_eta(labels), q_values, actions, epsilon)
-        return r_in if self.on else torch.zeros_like(r_in)
+    def _while_acting(self, labels, q_values, actions, epsilon) -> dict:
+        """The stored r_in (zero before ARS is on) and r's spread over the actions, from one forward of r."""
+        r_values = self.r_eta(labels)
+        r_in = behaviour_centred(r_values, q_values, actions, epsilon)
+        return {"r_in": r_in if self.on else torch.zeros_like(r_in), "r_spread": spread(r_values)}
 
     def stored(self, ep) -> dict:
         """What an episode adds to its transitions: r_in, summed over n steps like r_ex, and G_ex."""
@@ -218,7 +220,7 @@ class ARS:
 class NoARS:
     """The no-ARS ablation: the extrinsic reward alone."""
 
-    fields, acting = (), {}
+    fields, acting = (), Extras()
 
     def stored(self, ep) -> dict:
         return {}

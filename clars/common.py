@@ -13,6 +13,7 @@ import math
 import platform
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -183,20 +184,30 @@ def returns_to_go(rewards: np.ndarray, gamma: float) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True)
+class Extras:
+    """What a method computes per step while acting, besides the action: ``compute(labels, q_values,
+    actions, epsilon)`` gives a dict of one (n,) tensor per name in ``names``, from one call, so that
+    values resting on the same network output need only one forward pass."""
+
+    names: tuple[str, ...] = ()
+    compute: Callable | None = None
+
+
 class Collector:
     """Acts ε-greedily in all copies of a `VecGridPath` with one forward pass per step and hands
     back the episodes that finished, in copy order.
 
-    ``extras`` (name → function of the step's labels, Q-values, chosen actions and ε, giving one
-    value per copy) are computed in the same step and kept per step in the episode (CLARS-DQN
-    keeps its intrinsic reward this way). ``stages`` are the maps of the run; ``set_stage`` moves
-    every copy to another one (the curriculum).
+    ``extras`` (`Extras`: named values per copy, all from one call on the step's labels, Q-values,
+    chosen actions and ε) are computed in the same step and kept per step in the episode
+    (CLARS-DQN keeps its intrinsic reward and its spread this way). ``stages`` are the maps of the
+    run; ``set_stage`` moves every copy to another one (the curriculum).
     """
 
-    def __init__(self, stages: list[Stage], cfg: dict, rng: np.random.Generator, extras: dict | None = None,
+    def __init__(self, stages: list[Stage], cfg: dict, rng: np.random.Generator, extras: Extras | None = None,
                  device: torch.device | str = "cpu"):
         self.stages, self.cfg, self.rng, self.device = stages, cfg, rng, device
-        self.extras = extras or {}
+        self.extras = extras or Extras()
         self.obstacles = obstacle_stack(stages, device)
         self.set_stage(0)
 
@@ -212,7 +223,7 @@ class Collector:
             "next_agent": np.zeros((n, horizon, 2), np.int16),
             "action": np.zeros((n, horizon), np.int64),
             "reward": np.zeros((n, horizon), np.float32),
-            **{name: np.zeros((n, horizon), np.float32) for name in self.extras},
+            **{name: np.zeros((n, horizon), np.float32) for name in self.extras.names},
         }
 
     def step(self, q_net, epsilon: float, timers: Timers) -> list[Episode]:
@@ -226,10 +237,10 @@ class Collector:
         explore = self.rng.random(n) < epsilon
         actions = np.where(explore, self.rng.integers(4, size=n), greedy)
         extras = {}
-        if self.extras:
+        if self.extras.names:
             with timers("ars"), torch.inference_mode():
                 chosen = torch.from_numpy(actions).to(self.device)
-                extras = {k: fn(labels, q_values, chosen, epsilon).cpu().numpy() for k, fn in self.extras.items()}
+                extras = {k: v.cpu().numpy() for k, v in self.extras.compute(labels, q_values, chosen, epsilon).items()}
         step = env.step(actions)
         rows, t = np.arange(n), self.t
         self.traj["agent"][rows, t] = step.agent

@@ -57,7 +57,7 @@ def test_the_logged_spread_is_the_std_over_actions_of_a_known_reward(seed):
     ars = ARS(cfg, "cpu", GridCNN(16, 16, 4), Clock(cfg))
     known = ars.r_eta = KnownReward(n, seed)
     labels = random_labels(np.random.default_rng(seed), n)
-    logged = ars.acting["r_spread"](labels, torch.zeros(n, 4), torch.zeros(n, dtype=torch.long), 0.1).numpy()
+    logged = ars.acting.compute(labels, torch.zeros(n, 4), torch.zeros(n, dtype=torch.long), 0.1)["r_spread"].numpy()
     # by hand: the per-state level d drops out; c and b's preference remain
     r = known.c.numpy()[None, :] + known.b.numpy()[:, None] * np.eye(4)[known.best.numpy()]
     np.testing.assert_allclose(logged, np.sqrt(((r - r.mean(1, keepdims=True)) ** 2).mean(1)), rtol=1e-5)
