@@ -7,10 +7,11 @@ import gymnasium
 import numpy as np
 import pytest
 import torch
+from runs import killed_after_first_checkpoint, metrics_without_wall
 
 from clars import dqn, her_dqn
 from clars.cli import main
-from clars.common import METRICS, SUMMARY, Collector, RunDir, Stage, Timers, rewards_of
+from clars.common import SUMMARY, Collector, Stage, Timers, rewards_of
 from clars.config import load_config
 from clars.env import AGENT
 from clars.layouts import make_tasks
@@ -175,31 +176,14 @@ def test_her_learns_a_small_room_at_least_as_well_as_dqn(maps, tmp_path):
     assert her >= plain and her >= 0.5
 
 
-class Interrupt(Exception):
-    pass
-
-
 def test_a_resumed_her_run_ends_like_an_uninterrupted_one(maps, tmp_path, monkeypatch):
     """The goals come from the run's generator, which checkpoints keep."""
     cfg = small_config(maps, "total_steps=480", "learning_starts=20", "train_frequency=4", "checkpoint_every=160",
                        "eval_every=100", train_map="racks5")
     her_dqn.train(cfg, 1, tmp_path / "whole")
-    original = RunDir.save_checkpoint
-
-    def save_then_die(self, parts, rng, cfg):
-        original(self, parts, rng, cfg)
-        raise Interrupt
-
-    with monkeypatch.context() as patch:
-        patch.setattr("clars.common.RunDir.save_checkpoint", save_then_die)
-        with pytest.raises(Interrupt):
-            her_dqn.train(cfg, 1, tmp_path / "cut")
+    killed_after_first_checkpoint(her_dqn.train, cfg, tmp_path / "cut", monkeypatch, seed=1)
     her_dqn.train(cfg, 1, tmp_path / "cut", resume=True)
-
-    def metrics(run):
-        return [{k: v for k, v in json.loads(line).items() if k != "wall"} for line in (run / METRICS).open()]
-
-    assert metrics(tmp_path / "cut") == metrics(tmp_path / "whole")
+    assert metrics_without_wall(tmp_path / "cut") == metrics_without_wall(tmp_path / "whole")
     model = "model.safetensors"
     assert (tmp_path / "cut" / model).read_bytes() == (tmp_path / "whole" / model).read_bytes()
 

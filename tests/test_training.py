@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import safetensors.torch
 import torch
+from runs import Interrupt, killed_after_first_checkpoint, metrics_without_wall
 
 from clars import clars_dqn, dqn, learner
 from clars.clars_dqn import ARS, Switches, behaviour_centred, critic_loss, meta_gradient_loss
@@ -47,10 +48,6 @@ def small_config(folder, *extra):
         "final_eval_tasks=100", "eval_tasks=100", "eval_every=500", "checkpoint_every=100000",
         f"train_map={folder}/blank5.map",
         f"curriculum_stages=[{folder}/blank5.map]", *extra])
-
-
-def metrics_without_wall(run):
-    return [{k: v for k, v in json.loads(line).items() if k != "wall"} for line in (run / METRICS).open()]
 
 
 # ---- ARS: equation (13)
@@ -217,10 +214,6 @@ def test_same_seed_same_metrics(small_maps, tmp_path, train):
     assert metrics_without_wall(tmp_path / "a") != metrics_without_wall(tmp_path / "c")
 
 
-class Interrupt(Exception):
-    pass
-
-
 @pytest.mark.parametrize("train", [dqn.train, clars_dqn.train])
 def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path, monkeypatch, train):
     two_stages = f"curriculum_stages=[{small_maps}/blank5.map, {small_maps}/racks5.map]"
@@ -327,20 +320,6 @@ def test_a_corrupt_checkpoint_is_one_clear_error(tmp_path):
     (tmp_path / "run" / "checkpoint.pt").write_bytes(b"not a checkpoint")
     with pytest.raises(TrainingError, match="checkpoint.pt: not a readable clars checkpoint"):
         dqn.train(load_config(overrides=TINY), 0, tmp_path / "run", resume=True)
-
-
-def killed_after_first_checkpoint(train, cfg, out, monkeypatch):
-    """Run ``train`` until it has written its first checkpoint, then stop it as a kill would."""
-    original = RunDir.save_checkpoint
-
-    def save_then_die(self, parts, rng, cfg):
-        original(self, parts, rng, cfg)
-        raise Interrupt
-
-    with monkeypatch.context() as patch:
-        patch.setattr("clars.common.RunDir.save_checkpoint", save_then_die)
-        with pytest.raises(Interrupt):
-            train(cfg, 0, out)
 
 
 def test_a_checkpoint_of_another_method_is_one_clear_error(tmp_path, monkeypatch):
