@@ -45,6 +45,28 @@ VERDICTS = (REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE, NOT_TESTED)
 
 MIN_SEEDS = 2  # with one seed a t interval does not exist: no verdict on noise we cannot see
 EQUIVALENCE_MARGIN = 0.1  # δ of "similar" claims, in units of goal_reward (the return of one success)
+# The paper's claims about the method itself that no run here can test: (id, where, the claim in a
+# few words, the paper's sentence, what would be measured, why it is not).
+METHOD_CLAIMS = (
+    ("M-softmax", "§3.1, Appendix A", "the softmax approximation's gradient error is O(ε)",
+     "When using ϵ-greedy action selection with exploration rate ϵ > 0, the softmax policy approximation provides "
+     "an effective gradient estimate for meta-gradient computation.",
+     "‖g_true − ĝ_softmax‖ against ε on run data",
+     "not measured: it needs the gradient of (13) under both policies on stored states at several ε; the runs keep "
+     "neither the gradients nor Q on their states"),
+    ("M-off-policy", "§1, §3.2", "PER makes ARS more stable than on-policy ExploRS",
+     "The original method in [18], however, is on-policy and suffers from low sample efficiency and instability "
+     "due to correlated samples.",
+     "stability of ARS with PER against an on-policy ARS",
+     "no on-policy configuration: the pipeline trains no ExploRS-style agent (and our (13) itself samples recent, "
+     "on-policy transitions, learning.md)"),
+    ("M-coupling", "abstract, §1, §4.1", "ARS reduces reward coupling and expert knowledge",
+     "ARS-DQN, which augments the DQN framework with a learnable intrinsic reward function to reduce reward "
+     "sparsity and dependence on expert knowledge",
+     "reward coupling; dependence on expert knowledge",
+     "not a measurable quantity as stated: the paper defines neither; its testable consequence, robustness to w, "
+     "is F3-robust"),
+)
 # The claims about ARS itself: each says whether ARS was active in the runs it rests on (`ars_activity`).
 ARS_CLAIMS = ("F3-ARS", "F3-robust", "S4.1-wR", "S4.1-rin", "F4a-ARS-most", "F4a-ARS-efficiency", "F4a-ARS-final")
 EQUIVALENCE_LEVEL = 0.90  # two one-sided tests at 5% each: the 90% interval inside the margin
@@ -1033,26 +1055,8 @@ class Claims:
     def method_claims(self) -> list[Claim]:
         """What the paper says of the method itself, which these runs cannot test; each says why."""
         part = "§1, §3 The method's own claims (not testable by these runs)"
-        return [
-            Claim("M-softmax", part, "§3.1, Appendix A", "the softmax approximation's gradient error is O(ε)",
-                  "When using ϵ-greedy action selection with exploration rate ϵ > 0, the softmax policy "
-                  "approximation provides an effective gradient estimate for meta-gradient computation.",
-                  [self.not_tested("M-softmax", "‖g_true − ĝ_softmax‖ against ε on run data",
-                                   "not measured: it needs the gradient of (13) under both policies on stored "
-                                   "states at several ε; the runs keep neither the gradients nor Q on their states")]),
-            Claim("M-off-policy", part, "§1, §3.2", "PER makes ARS more stable than on-policy ExploRS",
-                  "The original method in [18], however, is on-policy and suffers from low sample efficiency and "
-                  "instability due to correlated samples.",
-                  [self.not_tested("M-off-policy", "stability of ARS with PER against an on-policy ARS",
-                                   "no on-policy configuration: the pipeline trains no ExploRS-style agent (and our "
-                                   "(13) itself samples recent, on-policy transitions, learning.md)")]),
-            Claim("M-coupling", part, "abstract, §1, §4.1", "ARS reduces reward coupling and expert knowledge",
-                  "ARS-DQN, which augments the DQN framework with a learnable intrinsic reward function to reduce "
-                  "reward sparsity and dependence on expert knowledge",
-                  [self.not_tested("M-coupling", "reward coupling; dependence on expert knowledge",
-                                   "not a measurable quantity as stated: the paper defines neither; its testable "
-                                   "consequence, robustness to w, is F3-robust")]),
-        ]
+        return [Claim(id_, part, source, title, quote, [self.not_tested(id_, statistic, reason)])
+                for id_, source, title, quote, statistic, reason in METHOD_CLAIMS]
 
     def ars_activity(self) -> str:
         """Whether ARS did anything in the runs an ARS claim rests on: w times r_η's spread over the
