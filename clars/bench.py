@@ -37,11 +37,11 @@ import torch
 from torch import nn
 
 from clars import clars_dqn, dqn, layouts
-from clars.common import METRICS, batch_tensors, cpu_model, training_device
+from clars.common import batch_tensors, cpu_model, training_device
 from clars.config import load_config, validate
 from clars.env import TaskSampler
 from clars.errors import ClarsError
-from clars.io import atomic_write, write_json
+from clars.io import atomic_write, metrics_lines, write_json
 from clars.learner import Clock, QLearner, adam
 from clars.mapfile import map_path, read_tasks, tasks_path
 from clars.methods import BASELINES, METHODS
@@ -322,7 +322,7 @@ def train_ours(cfg: dict, seed: int, out: Path) -> dict:
     """Our DQN, evaluated by its own loop: the progress evaluations of its metrics (off its timers)
     and the final evaluation of its summary, both through `clars.evaluate.run_greedy`."""
     summary = dqn.train(cfg, seed, out)
-    lines = [json.loads(line) for line in (out / METRICS).read_text().splitlines()]
+    lines = [json.loads(line) for line in metrics_lines(out)]
     return {"env_steps": summary["env_steps"], "gradient_steps": summary["gradient_steps"],
             "seconds": summary["wall"]["total"], "final_success_rate": summary["final_eval"]["success_rate"],
             "evaluations": [{"env_steps": r["env_steps"], "greedy_success_rate": r["greedy_success_rate"],

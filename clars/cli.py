@@ -151,9 +151,9 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_train)
 
     p = sub.add_parser(
-        "tensorboard", help="TensorBoard curves of finished runs from their metrics.jsonl (no retraining)",
+        "tensorboard", help="TensorBoard curves of finished runs from their metrics (no retraining)",
         description="Write TensorBoard event files into RUN/tensorboard/ for every run folder under RUNS that "
-                    "holds a metrics.jsonl (e.g. results/runs, the pinned runs), the same curves as clars train "
+                    "holds a metrics.jsonl.gz (e.g. results/runs, the pinned runs), the same curves as clars train "
                     "--tensorboard; then: tensorboard --logdir RUNS. Needs the tensorboard extra.")
     p.add_argument("runs", metavar="RUNS", help="a run folder, or a folder of run folders (searched recursively)")
     p.add_argument("--every", type=int, default=EVERY, metavar="STEPS",

@@ -24,12 +24,12 @@ from tqdm import tqdm
 
 from clars.env import Rewards, VecGridPath
 from clars.errors import ClarsError
-from clars.io import atomic_path, atomic_write, write_json
+from clars.io import METRICS, METRICS_PARTIAL, atomic_path, atomic_write, gzip_bytes, write_json
 from clars.learner import n_step_returns
 from clars.mapfile import load_map, map_path
 from clars.nets import build_labels
 
-METRICS, SUMMARY, MODEL, CHECKPOINT = "metrics.jsonl", "summary.json", "model.safetensors", "checkpoint.pt"
+SUMMARY, MODEL, CHECKPOINT = "summary.json", "model.safetensors", "checkpoint.pt"  # METRICS: clars.io
 # Called as hook(run_dir, record) after each metrics line is logged: how `clars train --tensorboard`
 # (clars.tensorboard.live) sees a run's lines as they come, the method files unchanged. Empty
 # unless a caller adds one; a hook only reads.
@@ -335,7 +335,7 @@ class RunDir:
         # Keys this run never reads (clars.methods.keys_not_read): a checkpoint may differ in them,
         # since they change nothing.
         self.ignored = set(not_read)
-        self.partial = self.out / (METRICS + ".partial")
+        self.partial = self.out / METRICS_PARTIAL
         if (self.out / SUMMARY).exists():
             raise TrainingError(f"{self.out}: already holds a finished run ({SUMMARY}); choose another --out")
         try:
@@ -421,7 +421,7 @@ class RunDir:
         self.progress = tqdm(total=total, initial=initial, desc=desc, unit="step", disable=not sys.stderr.isatty())
 
     def finish(self, nets: dict, summary: dict):
-        """Write the model (weights only), give the metrics their final name, then the summary."""
+        """Write the model (weights only), the metrics compressed under their final name, then the summary."""
         self._log_file().close()
         if self.progress:
             self.progress.close()
@@ -430,7 +430,8 @@ class RunDir:
         metadata = {"method": summary["method"], "grid_size": str(summary["config"]["grid_size"]),
                     "networks": ",".join(nets)}
         atomic_write(self.out / MODEL, safetensors_bytes(tensors, metadata))
-        self.partial.replace(self.out / METRICS)
+        atomic_write(self.out / METRICS, gzip_bytes(self.partial.read_text(encoding="utf-8")))
+        self.partial.unlink()
         write_json(self.out / SUMMARY, summary)
         self.checkpoint.unlink(missing_ok=True)
 

@@ -4,7 +4,7 @@ Two ways in, one writer (`Curves`), so they write the same scalars:
 
 * live: ``clars train ... --tensorboard`` (`live`) sees every metrics line as the run logs it;
 * afterwards: ``clars tensorboard RUNS_DIR`` (`write_runs`) reads every finished run's
-  ``metrics.jsonl`` under ``RUNS_DIR``, e.g. the pinned ``results/runs``, without retraining.
+  metrics (``metrics.jsonl.gz``) under ``RUNS_DIR``, e.g. the pinned ``results/runs``, without retraining.
 
 Either way the event files go to ``<run folder>/tensorboard/``, which is clars's own: it is
 emptied and written anew each time (so a resumed run or a second conversion never shows a curve
@@ -49,6 +49,7 @@ from collections import deque
 from pathlib import Path
 
 from clars.errors import ClarsError
+from clars.io import METRICS, METRICS_TEXT, metrics_lines, metrics_path
 
 FOLDER = "tensorboard"  # in a run folder: clars's event files, rewritten whole on each write
 EVERY = 1000  # environment steps between points: 200 points for a default run of 200000 steps
@@ -176,32 +177,36 @@ def live(out: str | Path, cfg: dict, every: int = EVERY):
 
 
 def write_run(run_dir: str | Path, every: int = EVERY) -> Path:
-    """``<run_dir>/tensorboard/`` from a finished run's metrics.jsonl (its summary.json's config
+    """``<run_dir>/tensorboard/`` from a finished run's metrics (its summary.json's config
     for the update rate, where there is one)."""
     run_dir = Path(run_dir)
     summary = run_dir / "summary.json"
     cfg = json.loads(summary.read_text(encoding="utf-8")).get("config", {}) if summary.exists() else {}
     curves = Curves(run_dir / FOLDER, cfg, every)
-    path = run_dir / "metrics.jsonl"
-    with open(path, encoding="utf-8") as f:
-        for number, line in enumerate(f, 1):
-            try:
-                curves.add(json.loads(line))
-            except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
-                curves.writer.close()
-                raise ClarsError(f"{path}:{number}: not a clars metrics line ({type(err).__name__}: {err})") from None
+    path = metrics_path(run_dir)
+    try:
+        lines = metrics_lines(run_dir)
+    except ClarsError:
+        curves.writer.close()
+        raise
+    for number, line in enumerate(lines, 1):
+        try:
+            curves.add(json.loads(line))
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as err:
+            curves.writer.close()
+            raise ClarsError(f"{path}:{number}: not a clars metrics line ({type(err).__name__}: {err})") from None
     curves.close()
     return run_dir / FOLDER
 
 
 def write_runs(runs_dir: str | Path, every: int = EVERY) -> list[Path]:
-    """`write_run` for every run folder under ``runs_dir`` (each folder holding a metrics.jsonl)."""
+    """`write_run` for every run folder under ``runs_dir`` (each folder holding a finished run's metrics)."""
     runs_dir = Path(runs_dir)
     if not runs_dir.is_dir():
         raise ClarsError(f"{runs_dir}: not a folder")
-    found = sorted(p.parent for p in runs_dir.rglob("metrics.jsonl"))
+    found = sorted({p.parent for name in (METRICS, METRICS_TEXT) for p in runs_dir.rglob(name)})
     if not found:
-        raise ClarsError(f"{runs_dir}: no metrics.jsonl under it (a finished run folder has one)")
+        raise ClarsError(f"{runs_dir}: no {METRICS} under it (a finished run folder has one)")
     return [write_run(run_dir, every) for run_dir in found]
 
 

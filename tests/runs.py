@@ -5,11 +5,12 @@ import json
 
 import pytest
 
-from clars.common import METRICS, RunDir
+from clars.common import RunDir
+from clars.io import metrics_lines
 
 
 def metrics_without_wall(run):
-    return [{k: v for k, v in json.loads(line).items() if k != "wall"} for line in (run / METRICS).open()]
+    return [{k: v for k, v in json.loads(line).items() if k != "wall"} for line in metrics_lines(run)]
 
 
 class Interrupt(Exception):

@@ -11,9 +11,10 @@ import torch
 
 from clars import clars_dqn, dqn
 from clars.clars_dqn import ARS, Switches, meta_gradient_loss
-from clars.common import METRICS, Episode, cpu_model
+from clars.common import Episode, cpu_model
 from clars.config import load_config
 from clars.evaluate import load_intrinsic
+from clars.io import metrics_lines
 from clars.learner import Clock
 from clars.nets import GridCNN
 from clars.rewards import OracleReward, QFeatureReward, spread
@@ -99,7 +100,7 @@ def test_the_q_feature_reward_cannot_prefer_one_action_in_every_state_and_leaves
 
 
 def lines(run):
-    return [json.loads(line) for line in (run / METRICS).open()]
+    return [json.loads(line) for line in metrics_lines(run)]
 
 
 def test_ars_after_exploration_shapes_and_learns_only_once_epsilon_is_at_its_floor(tmp_path):

@@ -14,6 +14,7 @@ from clars import count_dqn, dqn, eppe_dqn, iddqn
 from clars.common import Episode, to_numpy, to_tensors
 from clars.config import load_config
 from clars.env import Rewards, _transition
+from clars.io import METRICS, metrics_lines
 from clars.mapfile import load_map
 
 WALLED = np.zeros((4, 4), bool)
@@ -193,7 +194,7 @@ WEIGHT_KEY = {iddqn: "iddqn_weight", count_dqn: "count_beta", eppe_dqn: "eppe_we
 
 def metrics(out):
     """The run's metrics lines without their wall times, the one key that may differ between runs."""
-    lines = [json.loads(line) for line in (out / "metrics.jsonl").read_text().splitlines()]
+    lines = [json.loads(line) for line in metrics_lines(out)]
     return [{k: v for k, v in line.items() if k != "wall"} for line in lines]
 
 
@@ -201,7 +202,7 @@ def metrics(out):
 def test_training_smoke(method, tmp_path):
     cfg = load_config(overrides=TINY)
     summary = method.train(cfg, 0, tmp_path)
-    for name in ("metrics.jsonl", "summary.json", "model.safetensors"):
+    for name in (METRICS, "summary.json", "model.safetensors"):
         assert (tmp_path / name).exists()
     assert not (tmp_path / "checkpoint.pt").exists()
     lines = metrics(tmp_path)

@@ -20,6 +20,8 @@ import pipeline  # noqa: E402
 import stats  # noqa: E402
 from analysis import Estimate, Results  # noqa: E402
 
+from clars.io import METRICS, metrics_lines, write_metrics  # noqa: E402
+
 R, NR, INC, NT = claims.REPRODUCED, claims.NOT_REPRODUCED, claims.INCONCLUSIVE, claims.NOT_TESTED
 BASE = pipeline.read_yaml(REPO / "workflow" / "config.yaml")
 
@@ -119,7 +121,7 @@ def quality(run_id: str) -> float:
 
 
 def make_results(root: Path, cfg: dict, curriculum_done: bool = True, noise: float = 0.01) -> Path:
-    """A results folder (runs/, eval/, benchmarks/, config.yaml) for every run of ``cfg``: metrics.jsonl
+    """A results folder (runs/, eval/, benchmarks/, config.yaml) for every run of ``cfg``: metrics
     with env_steps and greedy evaluations, summaries with stage changes in env steps."""
     root, total = Path(root), cfg["total_steps"]
     for run in pipeline.all_runs(cfg).values():
@@ -136,23 +138,24 @@ def make_results(root: Path, cfg: dict, curriculum_done: bool = True, noise: flo
             changes = [{"episode": end // EPISODE_STEPS, "env_steps": end, "stage": k + 2,
                         "map": cfg["curriculum_stages"][k + 1], "success_rate": 0.8} for k, end in enumerate(ends)]
             solved = curriculum_done or not curriculum
-            with open(folder / "metrics.jsonl", "w") as f:
-                for e in range(total // EPISODE_STEPS):
-                    steps = (e + 1) * EPISODE_STEPS
-                    stage = 1 + sum(steps > end for end in ends)
-                    progress = min(1.0, 2 * steps / total)
-                    record = {"env_steps": steps, "episode": e + 1, "stage": stage,
-                              "map": cfg["curriculum_stages"][stage - 1] if curriculum else cfg["train_map"],
-                              "return_ex": -1 + 2 * q * progress + noise * rng.standard_normal(), "length": 20,
-                              "success": False, "wall": {"total": e * 0.1}}
-                    if run.has_ars:
-                        record["w_r_in"] = 0.01 * (1 + 0.1 * rng.standard_normal())
-                        record["w_r_spread"] = 0.003
-                    if steps % cfg["eval_every"] == 0:
-                        rate = q * progress if solved else 0.05
-                        # little noise: the curves are flat over their last fifth, as CLAIMS.md's gate asks
-                        record["greedy_success_rate"] = float(np.clip(rate + 0.005 * rng.standard_normal(), 0, 1))
-                    f.write(json.dumps(record) + "\n")
+            records = []
+            for e in range(total // EPISODE_STEPS):
+                steps = (e + 1) * EPISODE_STEPS
+                stage = 1 + sum(steps > end for end in ends)
+                progress = min(1.0, 2 * steps / total)
+                record = {"env_steps": steps, "episode": e + 1, "stage": stage,
+                          "map": cfg["curriculum_stages"][stage - 1] if curriculum else cfg["train_map"],
+                          "return_ex": -1 + 2 * q * progress + noise * rng.standard_normal(), "length": 20,
+                          "success": False, "wall": {"total": e * 0.1}}
+                if run.has_ars:
+                    record["w_r_in"] = 0.01 * (1 + 0.1 * rng.standard_normal())
+                    record["w_r_spread"] = 0.003
+                if steps % cfg["eval_every"] == 0:
+                    rate = q * progress if solved else 0.05
+                    # little noise: the curves are flat over their last fifth, as CLAIMS.md's gate asks
+                    record["greedy_success_rate"] = float(np.clip(rate + 0.005 * rng.standard_normal(), 0, 1))
+                records.append(record)
+            write_metrics(folder, records)
             wall = {"network": 2.0, "ars": 1.0 if run.has_ars else 0.0, "other": 5.0}
             wall["total"] = sum(wall.values())
             summary = {"method": run.method, "seed": seed, "config": pipeline.training_config(cfg, run),
@@ -273,12 +276,12 @@ def test_a_run_that_never_reaches_the_target_counts_as_its_length(tmp_path):
     cfg = small_config()
     root = make_results(tmp_path / "r", cfg)
     for seed in cfg["seeds"]:  # ARS-DQN w=0.1 (CLARS-DQN w/o CL) never solves fishbone
-        path = root / "runs" / "ars_dqn_w0.1" / f"seed{seed}" / "metrics.jsonl"
-        lines = [json.loads(line) for line in path.read_text().splitlines()]
+        run = root / "runs" / "ars_dqn_w0.1" / f"seed{seed}"
+        lines = [json.loads(line) for line in metrics_lines(run)]
         for record in lines:
             if "greedy_success_rate" in record:
                 record["greedy_success_rate"] = 0.1
-        path.write_text("".join(json.dumps(r) + "\n" for r in lines))
+        write_metrics(run, lines)
     claims_ = claims.Claims(Results(root, cfg))
     assert claims_.steps_to("ars_dqn_w0.1", 0, claims.SOLVED_SR) == (cfg["total_steps"], False)
     _, by_row = found(root, cfg)
@@ -365,12 +368,12 @@ def test_a_configuration_still_learning_decides_no_final_level(tmp_path):
     cfg = small_config()
     root = make_results(tmp_path / "r", cfg)
     for seed in cfg["seeds"]:  # CLARS-DQN's greedy SR still climbs steeply over its last fifth
-        path = root / "runs" / "clars_dqn" / f"seed{seed}" / "metrics.jsonl"
-        lines = [json.loads(line) for line in path.read_text().splitlines()]
+        run = root / "runs" / "clars_dqn" / f"seed{seed}"
+        lines = [json.loads(line) for line in metrics_lines(run)]
         for record in lines:
             if "greedy_success_rate" in record and record["env_steps"] > 0.8 * cfg["total_steps"]:
                 record["greedy_success_rate"] -= 2.0 * (cfg["total_steps"] - record["env_steps"]) / cfg["total_steps"]
-        path.write_text("".join(json.dumps(r) + "\n" for r in lines))
+        write_metrics(run, lines)
     _, by_row = found(root, cfg)
     for row in ("T2-SR", "F2-final-dqn", "F2-optimum", "T3-SR"):
         assert by_row[row].verdict == INC and by_row[row].reason.startswith("still learning: CLARS-DQN"), row
@@ -398,7 +401,8 @@ def test_every_ars_claim_says_whether_ars_was_active(synthetic, tmp_path):
         assert "CLARS-DQN 0.0030" in by_claim[claim].note and "λ3 = 0.01" in by_claim[claim].note, claim
     assert "Was ARS active" not in by_claim["T2"].note
     older = make_results(tmp_path / "r", cfg)  # runs that did not log the spread
-    for path in (older / "runs").glob("*/seed*/metrics.jsonl"):
-        path.write_text(path.read_text().replace(', "w_r_spread": 0.003', ""))
+    for path in (older / "runs").glob(f"*/seed*/{METRICS}"):
+        write_metrics(path.parent, [{k: v for k, v in json.loads(line).items() if k != "w_r_spread"}
+                                    for line in metrics_lines(path.parent)])
     by_claim, _ = found(older, cfg)
     assert "predate the r_η spread" in by_claim["F3-ARS"].note

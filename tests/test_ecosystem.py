@@ -1,5 +1,5 @@
 """What RL users reach for (issue 25): the README's Stable-Baselines3 and gymnasium example, run as
-written; TensorBoard curves of a run, live and from its metrics.jsonl, read back with TensorBoard's
+written; TensorBoard curves of a run, live and from its metrics, read back with TensorBoard's
 own reader; and the rliable report, re-derived byte for byte from the committed eval files."""
 
 import json
@@ -13,7 +13,8 @@ from pathlib import Path
 import pytest
 
 from clars.cli import main
-from clars.common import METRICS, RunDir
+from clars.common import RunDir
+from clars.io import METRICS, METRICS_PARTIAL, metrics_lines, write_metrics
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
@@ -90,7 +91,7 @@ def events(folder: Path) -> dict[str, list[tuple]]:
 
 
 def without_wall(run: Path) -> list[dict]:
-    return [{k: v for k, v in json.loads(line).items() if k != "wall"} for line in (run / METRICS).open()]
+    return [{k: v for k, v in json.loads(line).items() if k != "wall"} for line in metrics_lines(run)]
 
 
 class Killed(Exception):
@@ -117,7 +118,7 @@ def tiny_runs(tmp_path_factory):
             train(root / "cut", "--tensorboard", "--tensorboard-every", str(EVERY))
     finally:
         RunDir.save_checkpoint = original
-    (root / "cut" / f"{METRICS}.partial").unlink()  # as a kill leaves it: lines past the checkpoint
+    (root / "cut" / METRICS_PARTIAL).unlink()  # as a kill leaves it: lines past the checkpoint
     train(root / "cut", "--tensorboard", "--tensorboard-every", str(EVERY), "--resume")
     return root
 
@@ -135,7 +136,7 @@ def test_live_curves_hold_what_the_issue_asks_for(tiny_runs):
     for tag in ("rollout/ep_rew_mean", "rollout/success_rate", "rollout/exploration_rate", "eval/greedy_success_rate",
                 "train/loss", "train/loss_eta", "train/loss_critic", "time/updates_per_s", "time/fps", "ars/w_r_in"):
         assert curves.get(tag), tag
-    lines = [json.loads(line) for line in (run / METRICS).open()]
+    lines = [json.loads(line) for line in metrics_lines(run)]
     if any("r_spread" in line for line in lines):  # the metrics field is newer than this test
         assert curves["ars/r_spread"] and curves["ars/w_r_spread"]
     # one point per multiple of EVERY passed, at the first episode past it, and one at the end
@@ -168,7 +169,7 @@ def test_live_curves_hold_what_the_issue_asks_for(tiny_runs):
 
 
 def test_the_pinned_style_conversion_writes_what_the_live_run_wrote(tiny_runs, tmp_path, capsys):
-    """`clars tensorboard` from the finished run's metrics.jsonl gives the live events exactly (each
+    """`clars tensorboard` from the finished run's metrics gives the live events exactly (each
     event's time is the run's training time, in its metrics), and a second conversion replaces the
     first rather than adding to it."""
     copy = tmp_path / "runs" / "clars_dqn" / "seed3"
@@ -201,9 +202,11 @@ def test_tensorboard_command_errors_are_one_line(tmp_path, capsys):
         assert exit_info.value.code == 2 and err.count("\n") == 1 and needle in err, err
 
     fails(["tensorboard", str(tmp_path / "nothing")], "not a folder")
-    fails(["tensorboard", str(tmp_path)], "no metrics.jsonl")
+    fails(["tensorboard", str(tmp_path)], f"no {METRICS}")
     (tmp_path / "run").mkdir()
-    (tmp_path / "run" / METRICS).write_text('{"episode": 1}\n')
+    (tmp_path / "run" / METRICS).write_text('{"episode": 1}\n')  # not compressed
+    fails(["tensorboard", str(tmp_path)], f"{METRICS}: not a readable metrics file")
+    write_metrics(tmp_path / "run", [{"episode": 1}])
     fails(["tensorboard", str(tmp_path), "--every", "0"], "positive")
     fails(["tensorboard", str(tmp_path)], f"{METRICS}:1: not a clars metrics line")
 

@@ -2,6 +2,7 @@
 learning on a small map, determinism, resume, the ablation switches and failure modes."""
 
 import functools
+import gzip
 import importlib
 import json
 
@@ -13,9 +14,10 @@ from runs import Interrupt, killed_after_first_checkpoint, metrics_without_wall
 
 from clars import clars_dqn, dqn, learner
 from clars.clars_dqn import ARS, Switches, behaviour_centred, critic_loss, meta_gradient_loss
-from clars.common import METRICS, SUMMARY, Episode, RunDir, Stage, TrainingError, safetensors_bytes
+from clars.common import SUMMARY, Episode, RunDir, Stage, TrainingError, safetensors_bytes
 from clars.config import load_config
 from clars.curriculum import Curriculum
+from clars.io import METRICS, METRICS_PARTIAL, gzip_bytes, metrics_lines
 from clars.layouts import make_tasks
 from clars.learner import Clock, n_step_returns
 from clars.mapfile import write_map, write_tasks
@@ -192,7 +194,7 @@ def test_ars_learns_no_worse_than_without_it_and_pays_nothing_for_living(small_m
     cfg = small_config(small_maps, "total_steps=4000", "ars_weight=0.5", "ars_learning_rate=0.0001")
 
     def late(run):
-        lines = [json.loads(line) for line in (run / METRICS).open()]
+        lines = [json.loads(line) for line in metrics_lines(run)]
         rates = [line["greedy_success_rate"] for line in lines if "greedy_success_rate" in line]
         return lines[len(lines) // 2:], np.mean(rates[len(rates) // 2:])
 
@@ -234,7 +236,7 @@ def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path
     with pytest.raises(Interrupt):
         train(cfg, 1, tmp_path / "cut")
     assert not (tmp_path / "cut" / SUMMARY).exists() and not (tmp_path / "cut" / METRICS).exists()
-    (tmp_path / "cut" / f"{METRICS}.partial").unlink()  # the checkpoint alone is enough to resume
+    (tmp_path / "cut" / METRICS_PARTIAL).unlink()  # the checkpoint alone is enough to resume
     monkeypatch.setattr("clars.common.RunDir.save_checkpoint", original)
     resumed = train(cfg, 1, tmp_path / "cut", resume=True)
 
@@ -290,7 +292,7 @@ def test_every_switch_trains(tmp_path, switches):
     cfg = load_config(overrides=TINY)
     summary = clars_dqn.train(cfg, 0, tmp_path / "run", switches=switches)
     assert summary["method"] == switches.name
-    lines = [json.loads(line) for line in (tmp_path / "run" / METRICS).open()]
+    lines = [json.loads(line) for line in metrics_lines(tmp_path / "run")]
     assert len(lines) == summary["episodes"] and lines[-1]["env_steps"] <= summary["env_steps"] >= 96
     assert ("r_eta" in summary["parameters"]) == switches.ars
     assert summary["final_eval"]["map"] == "fishbone"
@@ -304,6 +306,20 @@ def test_a_nan_loss_stops_the_run_naming_the_episode(tmp_path, monkeypatch):
     monkeypatch.setattr(learner, "td_loss", nan_loss)
     with pytest.raises(TrainingError, match=r"episode \d+: loss_q is nan"):
         dqn.train(load_config(overrides=TINY), 0, tmp_path / "run")
+
+
+def test_a_finished_runs_metrics_are_its_lines_compressed_the_same_every_time(tmp_path):
+    """The metrics file is gzip with no time stamp or name in its header, so the same lines give the
+    same bytes (a pinned run's file does not change when it is written again), and it decompresses
+    to the lines the run logged (the partial file it replaced is gone)."""
+    cfg = load_config(overrides=TINY)
+    dqn.train(cfg, 0, tmp_path / "run")
+    data = (tmp_path / "run" / METRICS).read_bytes()
+    lines = gzip.decompress(data).decode().splitlines(keepends=True)
+    assert data == gzip_bytes("".join(lines)) and data[4:8] == bytes(4)  # bytes 4-7: gzip's time stamp
+    assert [json.loads(line)["episode"] for line in lines] == list(range(1, len(lines) + 1))
+    assert metrics_lines(tmp_path / "run") == [line.rstrip("\n") for line in lines]
+    assert not (tmp_path / "run" / METRICS_PARTIAL).exists()
 
 
 def test_a_finished_run_is_never_overwritten(tmp_path):

@@ -32,6 +32,8 @@ import tables  # noqa: E402
 import verify  # noqa: E402
 from analysis import Estimate, Results, mean_ci, moving_average  # noqa: E402
 
+from clars.io import METRICS, metrics_lines, write_metrics  # noqa: E402
+
 BASE = pipeline.read_yaml(REPO / "workflow" / "config.yaml")
 
 
@@ -84,20 +86,21 @@ def make_results(root: Path, cfg: dict, noise: float = 0.01) -> Path:
             changes = [n // 3, 2 * n // 3] if run.has_curriculum else []
             stages = cfg["curriculum_stages"] if run.has_curriculum else [cfg["train_map"]]
             evaluated = 0
-            with open(folder / "metrics.jsonl", "w") as f:
-                for e in range(n):
-                    stage = int(np.searchsorted(changes, e, side="right"))  # episode e + 1 ends after `stage` changes
-                    record = {"episode": e + 1, "env_steps": int(steps[e]), "stage": stage + 1,
-                              "map": stages[stage], "return_ex": ret[e],
-                              "return_total": ret[e] + 0.05, "length": 20, "success": bool(ret[e] > 0),
-                              "epsilon": 0.1, "loss_q": 0.01, "wall": {"total": e * 0.1}}
-                    if run.has_ars:
-                        record["w_r_in"] = 0.01 * (1 + 0.1 * rng.standard_normal())
-                    if steps[e] // cfg["eval_every"] > evaluated:
-                        evaluated = steps[e] // cfg["eval_every"]
-                        # flat over the second half, as the returns: CLAIMS.md decides final levels of flat curves
-                        record["greedy_success_rate"] = round(float(q * min(1.0, 2 * progress[e])), 6)
-                    f.write(json.dumps(record) + "\n")
+            records = []
+            for e in range(n):
+                stage = int(np.searchsorted(changes, e, side="right"))  # episode e + 1 ends after `stage` changes
+                record = {"episode": e + 1, "env_steps": int(steps[e]), "stage": stage + 1,
+                          "map": stages[stage], "return_ex": ret[e],
+                          "return_total": ret[e] + 0.05, "length": 20, "success": bool(ret[e] > 0),
+                          "epsilon": 0.1, "loss_q": 0.01, "wall": {"total": e * 0.1}}
+                if run.has_ars:
+                    record["w_r_in"] = 0.01 * (1 + 0.1 * rng.standard_normal())
+                if steps[e] // cfg["eval_every"] > evaluated:
+                    evaluated = steps[e] // cfg["eval_every"]
+                    # flat over the second half, as the returns: CLAIMS.md decides final levels of flat curves
+                    record["greedy_success_rate"] = round(float(q * min(1.0, 2 * progress[e])), 6)
+                records.append(record)
+            write_metrics(folder, records)
             wall = {"network": 2.0, "ars": 1.0 if run.has_ars else 0.0, "other": 5.0}
             wall["total"] = sum(wall.values()) * (1 + noise * rng.standard_normal())
             stage_changes = [{"episode": e, "env_steps": int(steps[e - 1]), "stage": k + 2, "map": stages[k + 1],
@@ -498,7 +501,7 @@ def test_episode_curve_smooths_over_episodes_and_skips_episodes_without_the_valu
 def test_a_run_without_greedy_evaluations_is_named(tmp_path):
     cfg = small_config(seeds=[0], eval_every=10**6)  # longer than the run: no evaluation
     root = make_results(tmp_path / "r", cfg)
-    with pytest.raises(analysis.ResultsError, match=r"dqn/seed0/metrics.jsonl: no episode has greedy_success_rate"):
+    with pytest.raises(analysis.ResultsError, match=r"dqn/seed0/metrics.jsonl.gz: no episode has greedy_success_rate"):
         figures.fig_greedy_success(Results(root, cfg))
 
 
@@ -544,17 +547,15 @@ def test_a_curriculum_curve_is_drawn_by_stage(synthetic):
 def test_runs_from_before_the_step_clock_fail_with_one_line(tmp_path):
     cfg = small_config(seeds=[0])
     root = make_results(tmp_path / "r", cfg)
-    metrics = root / "runs" / "dqn" / "seed0" / "metrics.jsonl"
-    lines = metrics.read_text().splitlines()
-    old = [json.dumps({k: v for k, v in json.loads(line).items() if k != "env_steps"}) for line in lines]
-    metrics.write_text("\n".join(old) + "\n")
-    with pytest.raises(analysis.ResultsError, match=r"dqn/seed0/metrics.jsonl:1: no env_steps"):
+    run = root / "runs" / "dqn" / "seed0"
+    write_metrics(run, [{k: v for k, v in json.loads(line).items() if k != "env_steps"} for line in metrics_lines(run)])
+    with pytest.raises(analysis.ResultsError, match=r"dqn/seed0/metrics.jsonl.gz:1: no env_steps"):
         Results(root, cfg).metrics("dqn", 0)
     out = subprocess.run([sys.executable, "workflow/scripts/figures.py", "fig2_rewards", "--results", str(root),
                           "--config", str(root / "config.yaml"), "--out", str(tmp_path / "f")],
                          cwd=REPO, capture_output=True, text=True, timeout=120)
     assert out.returncode == 1
-    assert out.stderr.strip().splitlines() == [f"error: {metrics}:1: {analysis.OLD_RUN}"]
+    assert out.stderr.strip().splitlines() == [f"error: {run / METRICS}:1: {analysis.OLD_RUN}"]
 
 
 def test_early_return_is_a_fraction_of_the_environment_steps(synthetic):

@@ -40,7 +40,7 @@ def summaries(runs):
 
 
 def metrics(runs):
-    return [f for run in runs for seed in SEEDS for f in run_files(run.id, seed, "metrics.jsonl")]
+    return [f for run in runs for seed in SEEDS for f in run_files(run.id, seed, pipeline.METRICS)]
 
 
 def evals(runs, layouts=LAYOUTS):

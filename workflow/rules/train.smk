@@ -23,7 +23,7 @@ rule train:
         maps=lambda wc: settled(pipeline.training_inputs(RUNS[wc.run_id], config)),
         config=lambda wc: settled([f"{R}/runs/{wc.run_id}/config.yaml"]),
     output:
-        metrics=f"{R}/runs/{{run_id}}/seed{{seed}}/metrics.jsonl",
+        metrics=f"{R}/runs/{{run_id}}/seed{{seed}}/{pipeline.METRICS}",
         summary=f"{R}/runs/{{run_id}}/seed{{seed}}/summary.json",
         model=f"{R}/runs/{{run_id}}/seed{{seed}}/model.safetensors",
         trained_at=f"{R}/runs/{{run_id}}/seed{{seed}}/{pipeline.TRAINED_AT}",

@@ -5,7 +5,7 @@ the mean over seeds with its 95% Student-t interval (`stats.mean_interval`), the
 CLAIMS.md uses: at 3 seeds a percentile bootstrap covers far less than 95%, a t interval does not.
 With one seed there is no interval (nan), only the mean.
 
-Training is counted in environment steps: each metrics.jsonl line (one per episode) has the run's
+Training is counted in environment steps: each metrics line (metrics.jsonl.gz, one per episode) has the run's
 cumulative ``env_steps`` at the episode's end, and the runs of one configuration end after
 different numbers of episodes.
 """
@@ -21,6 +21,8 @@ from pathlib import Path
 import numpy as np
 import stats
 from pipeline import read_yaml
+
+from clars.io import metrics_lines, metrics_path
 
 OLD_RUN = "no env_steps: a run from before training was counted in environment steps; retrain it"
 
@@ -185,27 +187,29 @@ class Results:
         return self._json(self.root / "eval" / run_id / f"seed{seed}" / f"{layout}.json")
 
     def metrics(self, run_id: str, seed: int) -> dict[str, np.ndarray]:
-        """The per-episode columns of metrics.jsonl as arrays (nan where a line lacks the key: w_r_in
+        """The per-episode columns of a run's metrics as arrays (nan where a line lacks the key: w_r_in
         outside ARS runs, the success rates between evaluations)."""
-        path = self.run_dir(run_id, seed) / "metrics.jsonl"
+        path = metrics_path(self.run_dir(run_id, seed))
         if path not in self._cache:
             columns = {k: [] for k in self.METRIC_KEYS}
             maps = []
             try:
-                with open(path, encoding="utf-8") as f:
-                    for number, line in enumerate(f, 1):
-                        try:
-                            record = json.loads(line)
-                        except json.JSONDecodeError as err:
-                            raise ResultsError(f"{path}:{number}: not valid JSON ({err.msg})") from None
-                        if "env_steps" not in record:
-                            raise ResultsError(f"{path}:{number}: {OLD_RUN}")
-                        for key, column in columns.items():
-                            value = record.get(key)
-                            column.append(np.nan if value is None else value)
-                        maps.append(record.get("map"))
+                lines = metrics_lines(path.parent)
             except FileNotFoundError:
                 raise ResultsError(f"{path}: missing (run the pipeline, or check the results folder)") from None
+            except ValueError as err:  # clars.io: not a readable metrics file
+                raise ResultsError(str(err)) from None
+            for number, line in enumerate(lines, 1):
+                try:
+                    record = json.loads(line)
+                except json.JSONDecodeError as err:
+                    raise ResultsError(f"{path}:{number}: not valid JSON ({err.msg})") from None
+                if "env_steps" not in record:
+                    raise ResultsError(f"{path}:{number}: {OLD_RUN}")
+                for key, column in columns.items():
+                    value = record.get(key)
+                    column.append(np.nan if value is None else value)
+                maps.append(record.get("map"))
             self._cache[path] = {k: np.asarray(v, np.float64) for k, v in columns.items()}
             self._cache[path]["map"] = np.asarray(maps, dtype=object)
         return self._cache[path]

@@ -305,7 +305,7 @@ class Claims:
         return self.res.eval_metric("average_path_length", layouts)
 
     def greedy_curve(self, run_id: str, seed: int) -> tuple[np.ndarray, np.ndarray]:
-        """(env_steps, greedy success rate on the training map) at each evaluation in metrics.jsonl."""
+        """(env_steps, greedy success rate on the training map) at each evaluation in metrics.jsonl.gz."""
         columns = self.res.metrics(run_id, seed)
         at_evaluation = ~np.isnan(columns["greedy_success_rate"])
         return columns["env_steps"][at_evaluation], columns["greedy_success_rate"][at_evaluation]
@@ -498,7 +498,7 @@ class Claims:
         steps(faster), rule 4 for runs that never reach it. ``start_stage``: count from the start
         of that curriculum stage (exits of earlier stages by the curriculum, the last by SOLVED_SR)."""
         if not self.has_greedy_curves([faster, slower]):
-            return self.not_tested(id_, statistic, "no data: metrics.jsonl has no greedy_success_rate evaluations")
+            return self.not_tested(id_, statistic, "no data: metrics.jsonl.gz has no greedy_success_rate evaluations")
         counts, reached = {}, {}
         for run in (slower, faster):
             per_seed = [self.stage_steps(run, s, start_stage) if start_stage else self.steps_to(run.id, s, SOLVED_SR)
@@ -826,7 +826,7 @@ class Claims:
                      "(the per-step overhead included)")
         if not self.has_greedy_curves([ars, dqn]):
             return self.not_tested("T4-offset", statistic,
-                                   "no data: metrics.jsonl has no greedy_success_rate evaluations")
+                                   "no data: metrics.jsonl.gz has no greedy_success_rate evaluations")
         seconds, reached = {}, {}
         for run in (ars, dqn):
             per_seed = [self.steps_to(run.id, s, SOLVED_SR) for s in self.res.seeds]
@@ -1032,7 +1032,7 @@ class Claims:
                      "w/o PER − CLARS-DQN, percentage points")
         if not self.has_greedy_curves([full, no_per]):
             return self.not_tested("A-PER-stability", statistic,
-                                   "no data: metrics.jsonl has no greedy_success_rate evaluations")
+                                   "no data: metrics.jsonl.gz has no greedy_success_rate evaluations")
 
         def wobble(run_id, seed):
             steps, rates = self.greedy_curve(run_id, seed)
@@ -1060,14 +1060,14 @@ class Claims:
 
     def ars_activity(self) -> str:
         """Whether ARS did anything in the runs an ARS claim rests on: w times r_η's spread over the
-        actions at the visited states (metrics.jsonl's w_r_spread), late in each run, against λ3."""
+        actions at the visited states (metrics.jsonl.gz's w_r_spread), late in each run, against λ3."""
         step_penalty = float(self.cfg["step_penalty"])
         runs = [self.ablation["full"], *self.sensitivity["ars_dqn"].values()]
         parts = []
         for run in dict.fromkeys(runs):
             spread = self.values(run, self.res.final_w_r_spread())
             if np.isnan(spread).any():
-                return ("Was ARS active? These runs predate the r_η spread in metrics.jsonl (w_r_spread), so "
+                return ("Was ARS active? These runs predate the r_η spread in metrics.jsonl.gz (w_r_spread), so "
                         "CLAIMS.md cannot say how far r_η re-ranked actions; learning.md's shaping table reads "
                         "their saved r_η instead.")
             parts.append(f"{self.label(run)} {spread.mean():.4f}")

@@ -50,7 +50,10 @@ from pipeline import (  # noqa: E402
 )
 
 from clars.env import MOVES  # noqa: E402
-from clars.io import atomic_path  # noqa: E402
+from clars.io import (
+    atomic_path,  # noqa: E402
+    metrics_path,  # noqa: E402
+)
 
 CURVE_POINTS = 400  # grid points per curve: enough for the eye
 N_TRAJECTORIES = 3  # example tasks per panel of fig_trajectories
@@ -119,7 +122,7 @@ def seed_curves(res: Results, run_id: str, key: str, window: int, transform=None
     for seed in res.seeds:
         curve = episode_curve(res.metrics(run_id, seed), key, window, transform)
         if not len(curve[0]):
-            raise ResultsError(f"{res.run_dir(run_id, seed)}/metrics.jsonl: no episode has {key}")
+            raise ResultsError(f"{metrics_path(res.run_dir(run_id, seed))}: no episode has {key}")
         curves.append(curve)
     try:
         return common_grid(curves)

@@ -8,7 +8,7 @@ environment steps and against wall seconds.
     python workflow/scripts/learning_study.py variant NAME train dqn ...      # one run with a candidate's patch
 
 Training is `clars train` with one torch thread per job, resumable; the report reads only the
-runs' own files (summary.json, metrics.jsonl). Wall seconds are the runs' training timers, on
+runs' own files (summary.json, metrics.jsonl.gz). Wall seconds are the runs' training timers, on
 whatever else the machine was doing: compare them within one study, not across machines.
 """
 
@@ -27,7 +27,7 @@ from analysis import FLAT_CHANGE, LATE_FRACTION, late_slope
 from pipeline import Run, training_config
 
 from clars.config import load_config
-from clars.io import atomic_write
+from clars.io import atomic_write, metrics_lines
 from clars.methods import ADDED_KEYS
 
 RUNS = Path("build/study")
@@ -149,6 +149,9 @@ SETTINGS = [
     # The budget rule's probe (issue 21): CLARS-DQN with the learner of item 15 at 400000 steps.
     Setting("fishbone_clars_final_400k", "the decisive run's budget (probe)", "clars_dqn",
             ("total_steps=400000", *FINAL_ARS), seeds=(0, 1)),
+    # Still learning at 400000 steps (item 17), so the rule's next probe: the same learner at 500000.
+    Setting("fishbone_clars_final_500k", "the decisive run's budget (probe)", "clars_dqn",
+            ("total_steps=500000", *FINAL_ARS), seeds=(0, 1)),
 ]
 
 
@@ -297,7 +300,7 @@ def collect(out: Path):
                 sys.exit(f"{run}: trained with {changed[0]} = {summary['config'].get(changed[0])!r}, "
                          f"setting {setting.name} gives {expected[changed[0]]!r} now; retrain it or fix the setting")
             points = [(r["env_steps"], r["wall"]["total"], r["greedy_success_rate"])
-                      for r in map(json.loads, (run / "metrics.jsonl").open()) if "greedy_success_rate" in r]
+                      for r in map(json.loads, metrics_lines(run)) if "greedy_success_rate" in r]
             record = {"setting": setting.name, "question": setting.question, "method": setting.method,
                       "flags": list(setting.run.flags), "sets": list(setting.sets), "seed": seed,
                       **({"variant": setting.variant} if setting.variant else {}),

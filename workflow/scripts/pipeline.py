@@ -15,6 +15,7 @@ from pathlib import Path
 
 import yaml
 
+from clars.io import METRICS  # noqa: F401  (the train rule's output name)
 from clars.methods import BASELINES, CLARS_PARTS, METHODS, keys_not_read  # noqa: F401  (BASELINES: for the scripts)
 
 LABELS = METHODS  # the paper's method names, in the order of its tables (clars.methods)

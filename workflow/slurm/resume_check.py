@@ -20,12 +20,14 @@ import sys
 import time
 from pathlib import Path
 
+from clars.io import METRICS, metrics_lines
+
 REPO = Path(__file__).resolve().parents[2]
 RUN = "clars_dqn"  # the full method: curriculum, intrinsic reward, prioritized replay all restored
 SEED = 0
 # Long enough (a minute or two on a busy 2-core machine) to cancel between two checkpoints.
 TRAINING = ["total_steps=2400", "checkpoint_every=800"]
-FINISHED = ("metrics.jsonl", "summary.json", "model.safetensors")  # what only a finished run has
+FINISHED = (METRICS, "summary.json", "model.safetensors")  # what only a finished run has
 
 
 class Failed(Exception):
@@ -65,9 +67,9 @@ def running_train_job() -> str | None:
     return ids[0] if ids else None
 
 
-def lines_without_wall(path: Path) -> list[dict]:
-    """Each metrics line less its wall-clock times, the one field two equal runs differ in."""
-    records = [json.loads(line) for line in path.read_text(encoding="utf-8").splitlines()]
+def lines_without_wall(run_dir: Path) -> list[dict]:
+    """Each metrics line of a finished run less its wall-clock times, the one field two equal runs differ in."""
+    records = [json.loads(line) for line in metrics_lines(run_dir)]
     for record in records:
         record.pop("wall", None)
     return records
@@ -103,12 +105,12 @@ def check(root: Path, account: str, partition: str) -> str:
     if states != ["CANCELLED", "COMPLETED"]:
         raise Failed(f"sacct shows the training job's attempts as {states}, not CANCELLED then COMPLETED")
     a, b = run_dir, whole / "runs" / RUN / f"seed{SEED}"
-    if lines_without_wall(a / "metrics.jsonl") != lines_without_wall(b / "metrics.jsonl"):
+    if lines_without_wall(a) != lines_without_wall(b):
         raise Failed(f"the resumed run's metrics differ from the uninterrupted run's ({a} vs {b})")
     same_model = (a / "model.safetensors").read_bytes() == (b / "model.safetensors").read_bytes()
     if not same_model:
         raise Failed(f"the resumed run's model differs from the uninterrupted run's ({a} vs {b})")
-    n = len((a / "metrics.jsonl").read_text(encoding="utf-8").splitlines())
+    n = len(metrics_lines(a))
     return (f"job {job} cancelled after its first checkpoint, resubmitted and COMPLETED; its {n} metrics lines "
             "equal the uninterrupted run's (less wall times) and model.safetensors is byte-equal")
 

@@ -35,7 +35,7 @@ set-resources:
     # stopped at the limit resumes from its checkpoint in its retry. Memory: the default 2000 MB.
     runtime: 240
   # The report rules read every run's metrics: 0.11 s of CPU and 1.5 MB of arrays for a default
-  # run's metrics.jsonl (measured), so at most ~70 s and ~1 GB for the paper's 120 runs of 5x the
+  # run's metrics (measured), so at most ~70 s and ~1 GB for the paper's 120 runs of 5x the
   # steps, on top of the smoke's at most 21 s and 650 MB.
   tables: {runtime: 30, mem_mb: 4000}
   claims: {runtime: 30, mem_mb: 4000}
