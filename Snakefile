@@ -39,7 +39,7 @@ wildcard_constraints:
     run_id="|".join(map(re.escape, RUNS)),
     seed=r"\d+",
     layout=r"[A-Za-z0-9_]+",
-    method="|".join(MAIN),
+    method="|".join(COMPARED),
     figure="|".join(pipeline.FIGURES),
 
 
@@ -52,3 +52,11 @@ rule all:
     default_target: True
     input:
         ALL_OUTPUTS,
+
+
+rule trained:
+    """Every configuration trained and evaluated on every layout, without the report: the target
+    of a run trained in waves into a staging folder (workflow/profiles/decisive)."""
+    input:
+        ALL_SUMMARIES,
+        ALL_EVALS,

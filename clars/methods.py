@@ -4,15 +4,16 @@ pipeline read. Imports nothing heavy (Snakemake loads it on every invocation).""
 METHODS = {"dqn": "DQN", "iddqn": "IDDQN", "eppe_dqn": "EPPE-DQN", "count_dqn": "Count-based DQN",
            "clars_dqn": "CLARS-DQN"}
 BASELINES = ("dqn", "iddqn", "eppe_dqn", "count_dqn")
-# Reference methods the paper does not have: `clars train` runs them, but the pipeline, the tables
-# and the benchmark read METHODS only, and no pinned run is one of them.
+# Reference methods the paper does not have: `clars train` runs them, and the pipeline trains those
+# its config's reference_methods names as reference rows of Tables 2-3 and Figure 2; CLAIMS.md and
+# the benchmark read METHODS only.
 REFERENCE_METHODS = {"her_dqn": "DQN + HER (not in the paper)"}
 CLARS_PARTS = ("ars", "per", "cl")  # the parts of CLARS-DQN an ablation can switch off
 
 # Keys only the workflow reads (its seeds, layouts, report settings): no run reads them, so changing
 # one neither retrains a run nor stops a checkpoint from resuming.
-PIPELINE_KEYS = ("seeds", "sensitivity_weights", "eval_layouts", "rollout_episodes", "bootstrap_samples",
-                 "smoothing_window", "results_dir", "figures_dir")
+PIPELINE_KEYS = ("seeds", "reference_methods", "sensitivity_weights", "eval_layouts", "rollout_episodes",
+                 "bootstrap_samples", "smoothing_window", "results_dir", "figures_dir")
 
 # The config keys that only one method reads (workflow/config.yaml's method sections), and those
 # CLARS-DQN reads only while a part is on; every other training key is shared by every method. A run is

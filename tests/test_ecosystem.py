@@ -36,6 +36,7 @@ def python_blocks(text: str) -> list[str]:
     return re.findall(r"^```python\n(.*?)^```$", text, flags=re.MULTILINE | re.DOTALL)
 
 
+@pytest.mark.slow
 def test_the_readmes_sb3_and_gymnasium_example_runs_without_a_warning(tmp_path):
     """The block as the README has it, in a fresh interpreter (every import made anew) with every
     warning an error: SB3's check_env, its DQN on the wrapped env and on make_vec_env, gym.make_vec."""
@@ -222,6 +223,7 @@ def test_event_files_are_ignored_by_git():
 # ---- rliable -----------------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_the_rliable_report_is_the_committed_one_byte_for_byte(tmp_path):
     """Re-derived from the committed eval files, the table and the figure are the committed bytes:
     the bootstrap is seeded and every number rounded before it is written or drawn."""

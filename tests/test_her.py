@@ -167,6 +167,7 @@ def test_the_goals_are_cells_the_episode_reached_never_the_agents_own(maps, stra
             assert np.any(np.all(candidates == goal, axis=1))
 
 
+@pytest.mark.slow
 def test_her_learns_a_small_room_at_least_as_well_as_dqn(maps, tmp_path):
     """The same seed and budget, short enough that DQN has not learned the room yet (seeds 0-2 at this
     config: DQN 0.15-0.30 greedy success on the room's 100 fixed tasks, HER 0.50-0.90; seed 0: 0.24, 0.90)."""

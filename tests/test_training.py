@@ -181,11 +181,13 @@ def test_curriculum_advances_exactly_when_the_threshold_is_met():
 # ---- learning, determinism, resume
 
 
+@pytest.mark.slow
 def test_dqn_learns_a_small_blank_map(small_maps, tmp_path):
     summary = dqn.train(small_config(small_maps, "total_steps=4000"), 0, tmp_path / "run")
     assert summary["final_eval"]["success_rate"] >= 0.8
 
 
+@pytest.mark.slow
 def test_ars_learns_no_worse_than_without_it_and_pays_nothing_for_living(small_maps, tmp_path):
     """The failure this guards against: a learned r_η that saturates at the greedy action makes
     every step pay more than λ3, so wandering to the time limit beats the goal. Judged on the
@@ -255,7 +257,7 @@ OTHER_VALUES = {"iddqn_weight": 0.4, "eppe_weight": 0.3, "eppe_adapt_every": 3, 
                 "per_eps": 0.1, "curriculum_stages": ["blank", "fishbone"], "curriculum_eval_every": 8,
                 "curriculum_eval_tasks": 3, "curriculum_threshold": 0.0, "curriculum_restart_exploration": True,
                 "her_strategy": "episode", "her_k": 2, "her_reward": "reward_only", "her_collisions": "relabel",
-                "seeds": [5], "sensitivity_weights": [0.2], "eval_layouts": ["leaf"], "rollout_episodes": 2,
+                "seeds": [5], "reference_methods": ["her_dqn"], "sensitivity_weights": [0.2], "eval_layouts": ["leaf"], "rollout_episodes": 2,
                 "bootstrap_samples": 10, "smoothing_window": 3, "results_dir": "elsewhere", "figures_dir": "elsewhere"}
 
 

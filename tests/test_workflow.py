@@ -48,7 +48,7 @@ def small_config(**changes) -> dict:
 
 # Per-method quality in [0, 1]: success rate, and how fast and how far the reward curve rises.
 QUALITY = {"dqn": 0.3, "iddqn": 0.6, "eppe_dqn": 0.4, "count_dqn": 0.5, "clars_dqn": 0.9,
-           "clars_dqn_no_ars": 0.35, "clars_dqn_no_per": 0.88, "ars_dqn": 0.8}
+           "clars_dqn_no_ars": 0.35, "clars_dqn_no_per": 0.88, "ars_dqn": 0.8, "her_dqn": 0.7}
 
 
 def quality(run_id: str) -> float:
@@ -95,6 +95,7 @@ def make_results(root: Path, cfg: dict, noise: float = 0.01) -> Path:
                           "epsilon": 0.1, "loss_q": 0.01, "wall": {"total": e * 0.1}}
                 if run.has_ars:
                     record["w_r_in"] = 0.01 * (1 + 0.1 * rng.standard_normal())
+                    record["w_r_spread"] = 0.004
                 if steps[e] // cfg["eval_every"] > evaluated:
                     evaluated = steps[e] // cfg["eval_every"]
                     # flat over the second half, as the returns: CLAIMS.md decides final levels of flat curves
@@ -135,7 +136,7 @@ def write_benchmark(path: Path, seconds: float):
 
 @pytest.fixture(scope="module")
 def synthetic(tmp_path_factory):
-    cfg = small_config()
+    cfg = small_config(reference_methods=["her_dqn"])  # as the decisive run: HER beside the paper's methods
     return make_results(tmp_path_factory.mktemp("results"), cfg), cfg
 
 
@@ -239,11 +240,12 @@ def test_tables_from_a_results_folder(synthetic, tmp_path):
     assert sorted(p.name for p in paths) == sorted(f"{n}.{e}" for n in pipeline.TABLES for e in pipeline.TABLE_FORMATS)
     res = Results(root, cfg)
     t2 = tables.table2_training(res)
-    assert [r["method"] for r in t2.rows] == ["DQN", "IDDQN", "EPPE-DQN", "Count-based DQN", "CLARS-DQN"]
-    clars_sr = t2.rows[-1]["sr"]
+    assert [r["method"] for r in t2.rows] == ["DQN", "IDDQN", "EPPE-DQN", "Count-based DQN", "CLARS-DQN",
+                                              "DQN + HER (not in the paper)"]
+    clars_sr = t2.rows[4]["sr"]
     assert clars_sr.mean == pytest.approx(0.9, abs=0.02) and clars_sr.seeds == (0, 1, 2)
     t3 = tables.table3_unseen(res)
-    assert len(t3.rows) == 5 * (1 + len(pipeline.unseen_layouts(cfg)))
+    assert len(t3.rows) == 6 * (1 + len(pipeline.unseen_layouts(cfg)))
     t6 = tables.table6_memory(res)
     ars = next(r for r in t6.rows if r["method"].startswith("ARS-DQN"))
     assert ars["overhead"] == pytest.approx(99.8)
@@ -354,7 +356,7 @@ def test_verify_passes_then_finds_a_changed_table_and_a_foreign_run(tmp_path):
 
 def main_panel(cfg):
     labels = dict(pipeline.LABELS, iddqn=f"IDDQN (w = {pipeline.weight_tag(cfg['iddqn_weight'])})")
-    return [[(labels[m], run) for m, run in pipeline.main_runs(cfg).items()]]
+    return [[(labels[m], run) for m, run in pipeline.compared_runs(cfg).items()]]
 
 
 def weight_panels(cfg, methods):
@@ -374,9 +376,10 @@ CURVE_FIGURES = {
     "fig3_weight_sensitivity": ("return_ex", lambda cfg: weight_panels(cfg, ("ars_dqn", "iddqn"))),
     "fig4_ablation": ("return_ex", ablation_panels),
     "fig_greedy_success": ("greedy_success_rate", main_panel),
-    "fig_w_r_in": ("w_r_in", lambda cfg: weight_panels(cfg, ("ars_dqn", "ars_dqn"))),  # signed, magnitude
+    "fig_w_r_in": ("w_r_in", lambda cfg: weight_panels(cfg, ("ars_dqn", "ars_dqn"))),  # signed, spread
 }
 STAGE_CHANGE = "curriculum: a seed's stage change"
+REFERENCE_LINES = ("curriculum:", "step penalty")  # legend entries that are not runs
 
 
 def seeds_span(res, run, key) -> tuple[float, float]:
@@ -393,6 +396,8 @@ def curve_pieces(ax) -> dict[str, list]:
     """The lines drawn with data and without markers (the curves and their stage pieces), by colour."""
     pieces = {}
     for line in ax.get_lines():
+        if str(line.get_label()).startswith("step penalty"):  # a reference level, not a curve
+            continue
         if len(line.get_xdata()) and line.get_marker() in ("None", "", None):
             pieces.setdefault(to_hex(line.get_color()), []).append(line)
     return pieces
@@ -414,7 +419,7 @@ def test_curve_figures(synthetic, name):
         assert ax.get_xlabel().startswith("environment steps")
         handles, labels = ax.get_legend_handles_labels()
         colour = {label: to_hex(h.get_color()) for h, label in zip(handles, labels, strict=True)}
-        assert [label for label in labels if not label.startswith("curriculum:")] == [label for label, _ in runs]
+        assert [label for label in labels if not label.startswith(REFERENCE_LINES)] == [label for label, _ in runs]
         pieces = curve_pieces(ax)
         # a curve and a band per run (a curriculum run's band in pieces, one per map its seeds share)
         band_colours = {to_hex(band.get_facecolor()[0], keep_alpha=False) for band in ax.collections}
@@ -440,9 +445,33 @@ def test_curve_figures(synthetic, name):
     # the legends shown (one per panel, or one for the figure) name every run drawn, and only those
     legends = [ax.get_legend() for ax in fig.axes if ax.get_legend()] + fig.legends
     shown = {t.get_text() for legend in legends for t in legend.get_texts()}
-    assert {label for label in shown if not label.startswith("curriculum:")} == {
+    assert {label for label in shown if not label.startswith(REFERENCE_LINES)} == {
         label for runs in panels for label, _ in runs}
     figures.plt.close(fig)
+
+
+def test_the_shaping_figure_and_table_s1_show_how_far_ars_re_ranks_moves(synthetic, tmp_path):
+    root, cfg = synthetic
+    res = Results(root, cfg)
+    fig = figures.fig_w_r_in(res)
+    spread = fig.axes[1]
+    assert "re-ranks" in spread.get_title()
+    level = [line for line in spread.get_lines() if str(line.get_label()).startswith("step penalty")]
+    assert len(level) == 1 and set(level[0].get_ydata()) == {cfg["step_penalty"]}
+    figures.plt.close(fig)
+    rows = {r["run"]: r for r in tables.table_s1_weight_sensitivity(res).rows}
+    assert rows["ars_dqn_w0.1"]["final_w_r_spread"].mean == pytest.approx(0.004)
+    assert rows["iddqn_w0.1"]["final_w_r_spread"] is None
+    # runs made before the spread was logged: the magnitude of w·r_in instead, and a blank column
+    older = make_results(tmp_path / "older", cfg)
+    for path in (older / "runs").glob("*/seed*/metrics.jsonl.gz"):
+        write_metrics(path.parent, [{k: v for k, v in json.loads(line).items() if k != "w_r_spread"}
+                                    for line in metrics_lines(path.parent)])
+    res = Results(older, cfg)
+    fig = figures.fig_w_r_in(res)
+    assert "magnitude" in fig.axes[1].get_title()
+    figures.plt.close(fig)
+    assert tables.table_s1_weight_sensitivity(res).rows[0]["final_w_r_spread"] is None
 
 
 def test_a_figure_of_one_seed_has_no_band_and_says_so(tmp_path):
@@ -720,6 +749,31 @@ def test_a_config_failing_the_schema_stops_before_any_job(tmp_path):
     assert not any(tmp_path.iterdir())
 
 
+def test_an_unknown_reference_method_stops_before_any_job(tmp_path):
+    out = snakemake("-n", "--config", "reference_methods=[sarsa]", f"results_dir={tmp_path}/results",
+                    f"figures_dir={tmp_path}/fig")
+    assert out.returncode != 0
+    assert "reference_methods: 'sarsa' is not a reference method (one of: her_dqn)" in out.stdout + out.stderr
+
+
+@pytest.mark.slow
+def test_a_reference_method_is_trained_and_recorded_but_never_judged(tmp_path):
+    cfg = small_config(reference_methods=["her_dqn"])
+    assert "her_dqn" in pipeline.all_runs(cfg) and "her_dqn" not in pipeline.main_runs(cfg)
+    out = snakemake("-n", "-F", "--config", "reference_methods=[her_dqn]", f"results_dir={tmp_path}/results",
+                    f"figures_dir={tmp_path}/fig")
+    assert out.returncode == 0, out.stderr
+    counts = job_counts(out.stdout + out.stderr)
+    assert counts["train"] == (len(pipeline.all_runs(BASE)) + 1) * len(BASE["seeds"])
+    assert counts["record"] == 6 * len(BASE["eval_layouts"])
+    # CLAIMS.md judges the paper by its own methods: the same file with HER's runs beside them or without
+    with_her, without = make_results(tmp_path / "with", cfg), make_results(tmp_path / "without", small_config())
+    for root in (with_her, without):
+        claims.write_claims(root, root / "config.yaml", root / "CLAIMS.md", root / "claims.csv")
+    assert (with_her / "claims.csv").read_text() == (without / "claims.csv").read_text()
+    assert "HER" not in (with_her / "CLAIMS.md").read_text()
+
+
 # ---- the learning study's reading of a learned r_η -------------------------------------------------
 
 
@@ -787,6 +841,7 @@ def test_the_studys_variants_patch_the_function_they_name(monkeypatch):
     assert clars.rewards.intrinsic_reward("network", 16, None).head[-1].weight.abs().min() > 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["fig_intrinsic_reward", "fig_trajectories"])
 def test_a_figure_from_networks_has_the_same_bytes_whatever_the_cpus_float_kernels(tmp_path, name):
     """The pinned figures that run networks are re-derived on any CPU by a fresh clone's README

@@ -77,6 +77,7 @@ her_collisions: keep       # ours: a collision is stored once, with its real goa
 
 # ---- pipeline (workflow/rules) ----
 seeds: [0, 1, 2]                       # ours: 3 seeds per configuration (README explains the intervals)
+reference_methods: []                  # ours: methods the paper lacks (clars.methods.REFERENCE_METHODS), trained as every configuration and shown beside the paper's methods in Tables 2-3, Figure 2 and fig_greedy_success, never judged in CLAIMS.md; the pinned 200000-step run predates her_dqn
 sensitivity_weights: [0.1, 0.3, 0.5]   # paper section 4.1
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]
 rollout_episodes: 3                    # ours: episodes per rerun recording

@@ -8,8 +8,12 @@ R = config["results_dir"].rstrip("/")  # per-run outputs, tables, CLAIMS.md, log
 F = config["figures_dir"].rstrip("/")
 SEEDS = config["seeds"]
 LAYOUTS = config["eval_layouts"]
-RUNS = pipeline.all_runs(config)  # run id -> pipeline.Run, every configuration once
-MAIN = pipeline.main_runs(config)  # method -> Run of the main comparison
+try:
+    RUNS = pipeline.all_runs(config)  # run id -> pipeline.Run, every configuration once
+except ValueError as err:  # an unknown reference method
+    raise WorkflowError(str(err)) from None
+MAIN = pipeline.main_runs(config)  # method -> Run of the paper's comparison (CLAIMS.md)
+COMPARED = pipeline.compared_runs(config)  # MAIN, then the reference methods (Tables 2-3, Figure 2, rollouts)
 ROLLOUT_SEED = SEEDS[0]
 
 for _layout in [*LAYOUTS, config["train_map"], *config["curriculum_stages"]]:
@@ -52,7 +56,7 @@ SENSITIVITY = pipeline.sensitivity_runs(config)
 
 TABLE_FILES = [f"{R}/tables/{name}.{ext}" for name in pipeline.TABLES for ext in pipeline.TABLE_FORMATS]
 FIGURE_FILES = [f"{F}/{name}.{ext}" for name in pipeline.FIGURES for ext in pipeline.FIGURE_FORMATS]
-ROLLOUT_FILES = [f"{R}/rollouts/{method}/{layout}.rrd" for method in MAIN for layout in LAYOUTS]
+ROLLOUT_FILES = [f"{R}/rollouts/{method}/{layout}.rrd" for method in COMPARED for layout in LAYOUTS]
 TRAIN_BENCHMARKS = [f"{R}/benchmarks/train/{run_id}/seed{seed}.tsv" for run_id in RUNS for seed in SEEDS]
 EVAL_BENCHMARKS = [f"{R}/benchmarks/eval/{run_id}/seed{seed}/{layout}.tsv"
                    for run_id in RUNS for seed in SEEDS for layout in LAYOUTS]

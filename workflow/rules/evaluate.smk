@@ -1,5 +1,5 @@
 # Greedy evaluation of every trained model on every evaluation layout (its fixed task set in
-# maps/), and rerun recordings of the main methods.
+# maps/), and rerun recordings of the compared methods (the paper's and the reference methods).
 
 
 rule evaluate:
@@ -22,12 +22,12 @@ rule evaluate:
 
 rule record:
     input:
-        lambda wc: settled(run_files(MAIN[wc.method].id, ROLLOUT_SEED, "model.safetensors", "summary.json")),
+        lambda wc: settled(run_files(COMPARED[wc.method].id, ROLLOUT_SEED, "model.safetensors", "summary.json")),
         map=ancient("maps/{layout}.map"),
     output:
         f"{R}/rollouts/{{method}}/{{layout}}.rrd",
     params:
-        run=lambda wc: run_dir(MAIN[wc.method].id, ROLLOUT_SEED),
+        run=lambda wc: run_dir(COMPARED[wc.method].id, ROLLOUT_SEED),
         episodes=config["rollout_episodes"],
     log:
         f"{R}/logs/record/{{method}}/{{layout}}.log",

@@ -62,6 +62,7 @@ properties:
   her_reward: {enum: [environment, reward_only]}
   her_collisions: {enum: [keep, relabel]}
   seeds: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/nonneg_int"}}
+  reference_methods: {type: array, uniqueItems: true, items: {type: string}}
   sensitivity_weights: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/nonneg_num"}}
   eval_layouts: {type: array, minItems: 1, items: {$ref: "#/definitions/layout"}}
   rollout_episodes: {$ref: "#/definitions/pos_int"}
@@ -76,5 +77,5 @@ required: [grid_size, collision_penalty, goal_reward, step_penalty, max_steps, t
   ars_window, tau_min, ars_reward, ars_after_exploration, per_alpha, per_beta_start, per_eps, curriculum_stages,
   curriculum_eval_every, curriculum_eval_tasks, curriculum_threshold, curriculum_restart_exploration, iddqn_weight, count_beta,
   eppe_weight, eppe_adapt_every, eppe_adapt_rate, her_strategy, her_k, her_reward, her_collisions,
-  seeds, sensitivity_weights, eval_layouts,
+  seeds, reference_methods, sensitivity_weights, eval_layouts,
   rollout_episodes, bootstrap_samples, smoothing_window, results_dir, figures_dir]

@@ -287,6 +287,10 @@ class Results:
 
         return value
 
+    def logged(self, run_id: str, key: str) -> bool:
+        """Whether every seed's metrics have ``key`` (a field newer than some pinned runs: w_r_spread)."""
+        return all((~np.isnan(self.metrics(run_id, seed)[key])).any() for seed in self.seeds)
+
     def final_abs_w_r_in(self):
         """Per-seed value: mean |w·r_in| (episode means) over the last ``smoothing_window`` episodes."""
         window = int(self.config["smoothing_window"])

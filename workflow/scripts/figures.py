@@ -42,6 +42,7 @@ from pipeline import (  # noqa: E402
     FIGURES,
     LABELS,
     ablation_runs,
+    compared_runs,
     main_runs,
     sensitivity_runs,
     tasks_file,
@@ -50,10 +51,7 @@ from pipeline import (  # noqa: E402
 )
 
 from clars.env import MOVES  # noqa: E402
-from clars.io import (
-    atomic_path,  # noqa: E402
-    metrics_path,  # noqa: E402
-)
+from clars.io import atomic_path, metrics_path  # noqa: E402
 
 CURVE_POINTS = 400  # grid points per curve: enough for the eye
 N_TRAJECTORIES = 3  # example tasks per panel of fig_trajectories
@@ -220,9 +218,10 @@ def _subtitle(res: Results) -> str:
 
 
 def main_curves(config: dict) -> list:
-    """``plot_runs``' (label, run, colour) for the main comparison, IDDQN's label with its weight."""
+    """``plot_runs``' (label, run, colour) for the main comparison and the reference methods, IDDQN's
+    label with its weight."""
     labels = dict(LABELS, iddqn=f"IDDQN (w = {weight_tag(config['iddqn_weight'])})")
-    return [(labels[m], run, COLORS[m]) for m, run in main_runs(config).items()]
+    return [(labels[m], run, COLORS[m]) for m, run in compared_runs(config).items()]
 
 
 def return_bounds(res: Results, key: str = "return_ex"):
@@ -239,7 +238,9 @@ def fig2(res: Results, key: str = "return_ex"):
     plot_runs(ax, res, main_curves(res.config), key, bounds=return_bounds(res, key))
     ax.set_ylabel(_ylabel(res, key))
     reward = {"return_ex": "extrinsic reward", "return_total": "reward with each method's shaping"}[key]
-    ax.set_title(f"Figure 2. Training {reward}, CLARS-DQN and the baselines ({_subtitle(res)})", fontsize=9)
+    references = [LABELS[m] for m in res.config["reference_methods"]]
+    shown = ", the baselines and " + ", ".join(references) if references else " and the baselines"
+    ax.set_title(f"Figure 2. Training {reward}, CLARS-DQN{shown} ({_subtitle(res)})", fontsize=9)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     return fig
 
@@ -295,7 +296,9 @@ def fig_greedy_success(res: Results):
 
 def fig_w_r_in(res: Results):
     """The scale of the learned shaping term w·r_in over training, at each w (the paper's claim:
-    r_η adapts so that w·R_η stays about the same whatever w)."""
+    r_η adapts so that w·R_η stays about the same whatever w): its signed episode mean, and how far
+    it re-ranks a state's moves (w times r's spread over them, against the step penalty) where the
+    runs log that, else the mean's magnitude."""
     by_w = sensitivity_runs(res.config)["ars_dqn"]
     cmap = plt.get_cmap("viridis")
     runs = [(f"w = {weight_tag(w)}", run, cmap(i / max(len(by_w) - 1, 1) * 0.85))
@@ -305,10 +308,18 @@ def fig_w_r_in(res: Results):
     plot_runs(axes[0], res, runs, "w_r_in")
     axes[0].set_ylabel(f"episode mean of w·r_in\n(moving average, {window} episodes)")
     axes[0].set_title("(a) signed", fontsize=9)
-    plot_runs(axes[1], res, runs, "w_r_in", transform=np.abs)
-    axes[1].set_ylabel(f"|episode mean of w·r_in|\n(moving average, {window} episodes)")
+    if all(res.logged(run.id, "w_r_spread") for _, run, _ in runs):
+        plot_runs(axes[1], res, runs, "w_r_spread", bounds=(0.0, np.inf))
+        step_penalty = res.config["step_penalty"]
+        axes[1].axhline(step_penalty, color="0.4", ls="--", lw=0.9, label=f"step penalty λ3 = {step_penalty:g}")
+        axes[1].set_ylabel(f"w · std of r over the 4 moves, mean over the episode's states\n"
+                           f"(moving average, {window} episodes)")
+        axes[1].set_title("(b) how far the shaping re-ranks a state's moves (band cut off at 0)", fontsize=9)
+    else:  # runs made before r's spread was logged
+        plot_runs(axes[1], res, runs, "w_r_in", transform=np.abs)
+        axes[1].set_title("(b) magnitude (band cut off at 0)", fontsize=9)
+        axes[1].set_ylabel(f"|episode mean of w·r_in|\n(moving average, {window} episodes)")
     axes[1].set_ylim(bottom=0)  # a magnitude is never negative: the t band below 0 is cut off
-    axes[1].set_title("(b) magnitude (band cut off at 0)", fontsize=9)
     for ax in axes:
         ax.legend(fontsize=7)
     fig.suptitle(f"Shaping term w·r_in of ARS-DQN over training on {res.config['train_map']} ({_subtitle(res)})",

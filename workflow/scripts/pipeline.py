@@ -16,9 +16,17 @@ from pathlib import Path
 import yaml
 
 from clars.io import METRICS  # noqa: F401  (the train rule's output name)
-from clars.methods import BASELINES, CLARS_PARTS, METHODS, keys_not_read  # noqa: F401  (BASELINES: for the scripts)
+from clars.methods import (  # noqa: F401  (BASELINES: for the scripts)
+    BASELINES,
+    CLARS_PARTS,
+    METHODS,
+    REFERENCE_METHODS,
+    keys_not_read,
+)
 
-LABELS = METHODS  # the paper's method names, in the order of its tables (clars.methods)
+# The methods' names in the tables: the paper's, in the order of its tables, then the reference
+# methods (clars.methods).
+LABELS = {**METHODS, **REFERENCE_METHODS}
 ABLATION_LABELS = {"full": "CLARS-DQN", "no_ars": "CLARS-DQN w/o ARS", "no_per": "CLARS-DQN w/o PER",
                    "no_cl": "CLARS-DQN w/o CL"}
 
@@ -88,6 +96,20 @@ def main_runs(config: dict) -> dict[str, Run]:
             "clars_dqn": Run("clars_dqn", "clars_dqn")}
 
 
+def reference_runs(config: dict) -> dict[str, Run]:
+    """The methods the paper lacks that the config's ``reference_methods`` names, by method."""
+    unknown = [m for m in config["reference_methods"] if m not in REFERENCE_METHODS]
+    if unknown:
+        raise ValueError(f"config: reference_methods: {unknown[0]!r} is not a reference method "
+                         f"(one of: {', '.join(REFERENCE_METHODS)})")
+    return {m: Run(m, m) for m in config["reference_methods"]}
+
+
+def compared_runs(config: dict) -> dict[str, Run]:
+    """The rows of Tables 2-3 and the curves of Figure 2: the paper's comparison, then the reference methods."""
+    return {**main_runs(config), **reference_runs(config)}
+
+
 def ablation_runs(config: dict) -> dict[str, Run]:
     """Table 7 and Figure 4. Without the curriculum CLARS-DQN is ARS-DQN, so the no-CL ablation is
     the weight study's run at ``ars_weight`` (trained once)."""
@@ -111,7 +133,7 @@ def ars_dqn_main(config: dict) -> Run:
 def all_runs(config: dict) -> dict[str, Run]:
     """Every configuration to train, by id, each once although several roles may share it."""
     runs: dict[str, Run] = {}
-    groups = [*main_runs(config).values(), *ablation_runs(config).values(),
+    groups = [*compared_runs(config).values(), *ablation_runs(config).values(),
               *(run for by_w in sensitivity_runs(config).values() for run in by_w.values())]
     for run in groups:
         if runs.setdefault(run.id, run) != run:  # two different configurations under one id: a bug here

@@ -25,6 +25,7 @@ from pipeline import (
     LABELS,
     ablation_runs,
     ars_dqn_main,
+    compared_runs,
     main_runs,
     sensitivity_runs,
     unseen_layouts,
@@ -206,7 +207,7 @@ def table2_training(res: Results) -> Table:
                ["SR: success rate; APL: average path length, a failure counted as max_steps "
                 f"({res.config['max_steps']}); SPL: success weighted by optimal/actual path length. "
                 f"Greedy policy on the fixed task set maps/{train_map}.tasks.csv."])
-    for method, run in main_runs(res.config).items():
+    for method, run in compared_runs(res.config).items():
         t.rows.append({"method": LABELS[method], "run": run.id, **_scores(res, run.id, train_map)})
     return t
 
@@ -219,7 +220,7 @@ def table3_unseen(res: Results) -> Table:
                 "before the interval over seeds is taken. Metrics as in Table 2."])
     for group in ["mean", *unseen]:
         layouts = unseen if group == "mean" else [group]
-        for method, run in main_runs(res.config).items():
+        for method, run in compared_runs(res.config).items():
             t.rows.append({"layout": group, "method": LABELS[method], **_scores(res, run.id, layouts)})
     return t
 
@@ -340,11 +341,15 @@ def table_s1_weight_sensitivity(res: Results) -> Table:
                 Column("final_return_total", "final return (total)", ".3f"),
                 Column("train_sr", f"SR {train_map} (%)", ".1f", 100.0, (0.0, 1.0)),
                 Column("unseen_sr", "SR unseen (%)", ".1f", 100.0, (0.0, 1.0)),
-                Column("final_w_r_in", "final |w r_in|", ".4f", bounds=(0.0, None))],
+                Column("final_w_r_in", "final |w r_in|", ".4f", bounds=(0.0, None)),
+                Column("final_w_r_spread", "final w r spread", ".4f", bounds=(0.0, None))],
                [f"Final return: mean episode return over the last {window} training episodes; r_ex is the "
                 "environment's reward alone (comparable across methods), total adds the shaping term the "
                 "method trained on. |w r_in|: absolute episode mean of w times the learned intrinsic "
-                "reward, over the same episodes (ARS-DQN only)."])
+                "reward, over the same episodes (ARS-DQN only). w r spread: w times the standard deviation of "
+                "r over the four moves, averaged over each episode's states, over the same episodes: how far "
+                f"the shaping re-ranks a state's moves, beside the step penalty {res.config['step_penalty']:g} "
+                "(ARS-DQN runs that log it; blank for runs made before it was logged)."])
     for method, by_w in sensitivity_runs(res.config).items():
         for w, run in by_w.items():
             t.rows.append({
@@ -353,7 +358,9 @@ def table_s1_weight_sensitivity(res: Results) -> Table:
                 "final_return_total": res.estimate(run.id, res.final_return("return_total")),
                 "train_sr": res.estimate(run.id, res.eval_metric("success_rate", train_map)),
                 "unseen_sr": res.estimate(run.id, res.eval_metric("success_rate", unseen)),
-                "final_w_r_in": res.estimate(run.id, res.final_abs_w_r_in()) if run.has_ars else None})
+                "final_w_r_in": res.estimate(run.id, res.final_abs_w_r_in()) if run.has_ars else None,
+                "final_w_r_spread": res.estimate(run.id, res.final_w_r_spread())
+                if run.has_ars and res.logged(run.id, "w_r_spread") else None})
     return t
 
 

@@ -15,6 +15,7 @@ curriculum_eval_every: 100
 curriculum_eval_tasks: 10
 curriculum_threshold: 0.0  # advance at every evaluation: stage 2 after ~100 steps, stage 3 (fishbone) after ~200
 seeds: [0, 1]            # two seeds: the smallest number for which intervals and verdicts are computed
+reference_methods: [her_dqn]  # the reference method runs through the DAG too
 sensitivity_weights: [0.1, 0.5]                # two weights keep every weight claim; 10 configurations, not 12
 eval_layouts: [fishbone, chevron, leaf]        # the training map and two unseen ones (each evaluation job loads torch)
 rollout_episodes: 1
