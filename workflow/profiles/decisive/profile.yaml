@@ -13,4 +13,8 @@ cores: 2                 # each training job takes 1 core and owns it for ~40-60
 printshellcmds: true
 show-failed-logs: true
 rerun-incomplete: true
+# Only a missing or older output retrains: an edit to a rule's code or params on main while the
+# waves train (which Snakemake's default triggers would take for a stale run) leaves the staged
+# runs alone; what they train with is frozen by tests/test_frozen.py instead.
+rerun-triggers: mtime
 configfile: decisive.yaml   # beside this file; layered over workflow/config.yaml
