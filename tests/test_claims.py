@@ -406,3 +406,27 @@ def test_every_ars_claim_says_whether_ars_was_active(synthetic, tmp_path):
                                     for line in metrics_lines(path.parent)])
     by_claim, _ = found(older, cfg)
     assert "predate the r_η spread" in by_claim["F3-ARS"].note
+
+
+def test_holm_holds_a_claim_of_many_rows_to_the_level_of_one(tmp_path):
+    """Three seeds each; "direction" rows whose statistic is below 0 (against the paper). A weak row
+    (95% interval below 0, its α/3 interval not) alone in a claim stays not reproduced; beside two
+    undecided rows it fails Holm's first step (α/3); after a strong row it needs only α/2, and holds."""
+    cfg = small_config()
+    claims_ = claims.Claims(Results(make_results(tmp_path / "r", cfg), cfg))
+
+    def row(values):
+        est = claims.estimate(stats.mean_interval, np.asarray(values, float))
+        return claims_.row("r", "statistic", "direction", [claims.Reading("", "return", est)])
+
+    strong, weak, undecided = [-1.05, -1.0, -0.95], [-1.25, -1.0, -0.75], [-1.0, 0.0, 1.0]
+    assert row(weak).verdict == NR and row(weak).judge(1 / 3) != NR and row(weak).judge(1 / 2) == NR
+    for rows, after in [([weak], [NR]), ([weak, undecided, undecided], [INC, INC, INC]),
+                        ([weak, strong, undecided], [NR, NR, INC])]:
+        built = [row(values) for values in rows]
+        claims.family_wise(built)
+        assert [r.verdict for r in built] == after
+        assert claims.combine([r.verdict for r in built]) == (NR if NR in after else INC)
+    failed = [row(weak), row(undecided), row(undecided)]
+    claims.family_wise(failed)
+    assert failed[0].reason.startswith("family-wise: ") and "3 tested rows (α/3)" in failed[0].reason

@@ -15,7 +15,8 @@ from __future__ import annotations
 import csv
 import json
 import sys
-from dataclasses import dataclass
+from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -45,23 +46,32 @@ sys.excepthook = _one_line
 
 @dataclass(frozen=True)
 class Estimate:
-    """A mean over seeds, its interval, and the per-seed values it came from."""
+    """A mean over seeds, its interval at ``level``, and the per-seed values it came from.
+    ``retake`` gives the same estimate's interval at another level (`at`): CLAIMS.md's family-wise
+    rule widens a row's interval when its claim has several rows."""
 
     mean: float
     lo: float
     hi: float
     values: tuple[float, ...] = ()
     seeds: tuple[int, ...] = ()
+    level: float = stats.LEVEL
+    retake: Callable[[float], Estimate] | None = field(default=None, compare=False, repr=False)
 
     @property
     def n(self) -> int:
         return len(self.values)
 
+    def at(self, level: float) -> Estimate:
+        """This estimate with its interval at ``level`` (itself, for a value without an interval)."""
+        return self if self.retake is None or level == self.level else self.retake(level)
 
-def mean_ci(values, seeds=()) -> Estimate:
-    """Mean over seeds and its 95% Student-t interval, keeping the per-seed values."""
-    mean, lo, hi = stats.mean_interval(values)
-    return Estimate(float(mean), float(lo), float(hi), tuple(float(v) for v in values), tuple(seeds))
+
+def mean_ci(values, seeds=(), level: float = stats.LEVEL) -> Estimate:
+    """Mean over seeds and its Student-t interval (95% unless ``level``), keeping the per-seed values."""
+    mean, lo, hi = stats.mean_interval(values, level)
+    return Estimate(float(mean), float(lo), float(hi), tuple(float(v) for v in values), tuple(seeds), level,
+                    lambda other: mean_ci(values, seeds, other))
 
 
 # ---- the convergence criterion: whether a configuration's learning curve has flattened -----------

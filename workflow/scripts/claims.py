@@ -114,6 +114,36 @@ def verdict_exact(value: float, target: float, tolerance: float = EXACT_TOLERANC
     return REPRODUCED if abs(value / target - 1.0) <= tolerance else NOT_REPRODUCED
 
 
+def rejection_level(row: Row) -> float:
+    """How far the row's α can shrink (as a fraction of its own) with the row still "not
+    reproduced": its p-value relative to its α, found by bisection (intervals widen as α shrinks)."""
+    low, high = 0.0, 1.0  # not reproduced at high, and (taken as) not at low
+    for _ in range(30):
+        middle = (low + high) / 2
+        low, high = (low, middle) if row.judge(middle) == NOT_REPRODUCED else (middle, high)
+    return high
+
+
+def family_wise(rows: list[Row]) -> None:
+    """Holm's step-down rule over the rows of one claim, which is "not reproduced" when any row is:
+    of its m tested rows, the one with the smallest p-value must hold at α/m, the next at α/(m − 1),
+    and so on, each α the row's own (5% for a 95% interval); a row "not reproduced" at its own α that
+    fails its Holm level becomes inconclusive. So a claim of many rows is not rejected more often
+    than one of a single row. A claim is reproduced only when every row is, which needs no
+    correction (an intersection-union test)."""
+    tested = [r for r in rows if r.judge is not None]
+    m = len(tested)
+    rejected = sorted((rejection_level(r), i) for i, r in enumerate(tested) if r.verdict == NOT_REPRODUCED)
+    holding = True
+    for step, (p, i) in enumerate(rejected):
+        holding = holding and p <= 1.0 / (m - step)
+        if not holding:
+            row = tested[i]
+            row.verdict = INCONCLUSIVE
+            row.reason = (f"family-wise: not reproduced at its own level, but not at Holm's level over the claim's "
+                          f"{m} tested rows (α/{m - step}), where its interval no longer excludes the paper's claim")
+
+
 def combine(verdicts: list[str]) -> str:
     """A claim's verdict from its rows'."""
     if not verdicts or all(v == NOT_TESTED for v in verdicts):
@@ -176,6 +206,14 @@ readings agree (a reading that is undefined, such as a relative gain over 0, is 
 A **claim** is *reproduced* if every row is, *not reproduced* if any row is, *not tested* if every
 row is, and *inconclusive* otherwise. The verdict concerns the claim's direction or form; where the
 paper gives a number, "paper in CI" says whether our interval contains it.
+
+**Several rows per claim (family-wise).** "Not reproduced if any row is" would reject a true claim
+of m rows up to m times as often as one of a single row, so the rows of one claim that would be
+*not reproduced* pass Holm's step-down rule: ordered by p-value (each row's α its own: 5%, or
+10% for an equivalence row), the first must hold at α/m, the next at α/(m − 1), and so on, stopping
+at the first that fails; m counts the claim's rows that test something (not gated, not exact, not
+"not tested"). A row that fails becomes *inconclusive* ("family-wise"). *Reproduced* needs every
+row at its own level, which already holds the claim to 5% (an intersection-union test).
 """
 
 
@@ -207,6 +245,9 @@ class Row:
     readings: list[Reading]
     verdict: str
     reason: str = ""  # why a row is inconclusive or not tested: "<cause>: <detail>"
+    # The row's verdict with every interval widened: α → factor·α (`family_wise`); None for a row
+    # that tests nothing (gated, exact, not tested).
+    judge: Callable[[float], str] | None = field(default=None, compare=False, repr=False)
 
     @property
     def estimate(self) -> Estimate:
@@ -262,10 +303,13 @@ def bench_seconds(run: dict, unit: str, part: str = "total") -> float:
     return per * float(run["wall"][part]) / max(int(run[count]), 1)
 
 
-def estimate(point, lo, hi, transform: Callable = lambda x: x) -> Estimate:
-    """An Estimate of ``transform`` of a (point, lo, hi) triple; a decreasing transform swaps the ends."""
-    point, a, b = (float(transform(float(x))) for x in (point, lo, hi))
-    return Estimate(point, min(a, b), max(a, b))
+def estimate(statistic: Callable, *args, transform: Callable = lambda x: x, level: float = stats.LEVEL) -> Estimate:
+    """An Estimate of ``transform`` of ``statistic(*args, level=level)``, a (point, lo, hi) of
+    workflow/scripts/stats.py; a decreasing transform swaps the ends. It can be re-taken at another
+    level (`Estimate.at`), as the family-wise rule does."""
+    point, a, b = (float(transform(float(x))) for x in statistic(*args, level=level))
+    return Estimate(point, min(a, b), max(a, b), level=level,
+                    retake=lambda other: estimate(statistic, *args, transform=transform, level=other))
 
 
 NAN = Estimate(float("nan"), float("nan"), float("nan"))
@@ -375,11 +419,11 @@ class Claims:
         groups = [self.values(run, value) for run in runs]
         if any(np.isnan(g).any() for g in groups):
             return NAN  # a final return of a curriculum run that never reached the training map
-        return estimate(*stats.linear_combination(groups, weights), lambda x: scale * x)
+        return estimate(stats.linear_combination, groups, weights, transform=lambda x: scale * x)
 
     def ratio(self, run_a, run_b, value, transform: Callable = lambda r: r) -> Estimate:
         a, b = self.values(run_a, value), self.values(run_b, value)
-        return estimate(*stats.ratio_of_means(a, b), transform)
+        return estimate(stats.ratio_of_means, a, b, transform=transform)
 
     # ---- rows ----
 
@@ -431,29 +475,39 @@ class Claims:
         n = self.n_seeds if n_seeds is None else n_seeds
         if gate:
             return Row(id_, statistic, kind, readings, INCONCLUSIVE, gate)
-        verdicts = []
-        for r in readings:
-            est = r.estimate
-            if math.isnan(est.lo):
-                continue
-            if kind == "direction":
-                verdicts.append(verdict_direction(est, n))
-            elif kind in ("band", "equivalence"):
-                verdicts.append(verdict_within(est, *bounds, n))
-            elif kind == "differs":
-                verdicts.append(verdict_differs(est, no_difference, n))
+
+        def verdicts_at(factor: float) -> list[str]:  # each reading's verdict, its α times factor
+            verdicts = []
+            for r in readings:
+                est = r.estimate.at(1.0 - factor * (1.0 - r.estimate.level))
+                if math.isnan(est.lo):
+                    continue
+                if kind == "direction":
+                    verdicts.append(verdict_direction(est, n))
+                elif kind in ("band", "equivalence"):
+                    verdicts.append(verdict_within(est, *bounds, n))
+                elif kind == "differs":
+                    verdicts.append(verdict_differs(est, no_difference, n))
+            return verdicts
+
+        def judge(factor: float) -> str:
+            verdicts = verdicts_at(factor)
+            return verdicts[0] if len(set(verdicts)) == 1 else INCONCLUSIVE
+
+        verdicts = verdicts_at(1.0)
         if not verdicts:
             return Row(id_, statistic, kind, readings, INCONCLUSIVE,
                        "interval undefined: a ratio over a mean ≤ 0, or too few values")
         if len(set(verdicts)) > 1:
-            return Row(id_, statistic, kind, readings, INCONCLUSIVE, "readings disagree: " + " vs ".join(verdicts))
+            return Row(id_, statistic, kind, readings, INCONCLUSIVE, "readings disagree: " + " vs ".join(verdicts),
+                       judge=judge)
         verdict = verdicts[0]
         if verdict != INCONCLUSIVE:
-            return Row(id_, statistic, kind, readings, verdict)
+            return Row(id_, statistic, kind, readings, verdict, judge=judge)
         edge = {"direction": "0", "differs": f"{no_difference:g}"}.get(kind, "an edge of the band")
         return Row(id_, statistic, kind, readings, verdict,
                    f"interval too wide: it contains {edge}; "
-                   f"{self.lean(kind, readings[0].estimate, bounds, no_difference)}")
+                   f"{self.lean(kind, readings[0].estimate, bounds, no_difference)}", judge=judge)
 
     @staticmethod
     def lean(kind, est: Estimate, bounds, no_difference: float) -> str:
@@ -473,7 +527,7 @@ class Claims:
         if np.isnan(a).any() or np.isnan(b).any():
             est = NAN
         else:
-            est = estimate(*stats.linear_combination([a, b], [1.0, -1.0], level=EQUIVALENCE_LEVEL))
+            est = estimate(stats.linear_combination, [a, b], [1.0, -1.0], level=EQUIVALENCE_LEVEL)
         row = self.row(id_, f"{statistic}, 90% interval within ±δ = {self.delta:g} (two one-sided tests)",
                        "equivalence", [Reading("", "return", est)], gate, (-self.delta, self.delta))
         if row.verdict == INCONCLUSIVE and row.reason.startswith("interval too wide"):
@@ -512,7 +566,7 @@ class Claims:
                 gate = (f"curriculum incomplete: {self.label(run)} reached stage {start_stage} "
                         f"({self.cfg['curriculum_stages'][start_stage - 1]}) in {entered}/{self.n_seeds} seeds")
         complete = not any(np.isnan(c).any() for c in counts.values())
-        est = estimate(*stats.linear_combination([counts[slower], counts[faster]], [1.0, -1.0])) if complete else NAN
+        est = estimate(stats.linear_combination, [counts[slower], counts[faster]], [1.0, -1.0]) if complete else NAN
         # A run that never got there counts as its length, less than its true count: with only the
         # faster side cut off the difference can only be smaller than measured (≤), with only the
         # slower side larger (≥); with both, neither.
@@ -834,7 +888,7 @@ class Claims:
                         for s in self.res.seeds]
             seconds[run] = np.array([n * t for (n, _), t in zip(per_seed, per_step, strict=True)])
             reached[run] = all(hit for _, hit in per_seed)
-        est = estimate(*stats.linear_combination([seconds[dqn], seconds[ars]], [1.0, -1.0]))
+        est = estimate(stats.linear_combination, [seconds[dqn], seconds[ars]], [1.0, -1.0])
         bound = {(False, True): "≤", (True, False): "≥"}.get((reached[ars], reached[dqn]), "")
         row = self.row("T4-offset", statistic, "direction", [Reading("", "s", est, bound=bound)], self.gates())
         missing = [self.label(run) for run in (ars, dqn) if not reached[run]]
@@ -858,7 +912,7 @@ class Claims:
             pairs = self.bench_pairs("ars_dqn", other, unit)
             if pairs is None:
                 return self.not_tested(id_, statistic, self.no_bench())
-            est = estimate(*stats.paired_ratio(*pairs), lambda r: 100.0 * (r - 1.0))
+            est = estimate(stats.paired_ratio, *pairs, transform=lambda r: 100.0 * (r - 1.0))
             readings.append(Reading(unit, "%", est, paper))
         n = len(pairs[0])
         return self.row(id_, statistic, kind, readings, self.gates(seeds=list(range(n))), bounds, n_seeds=n)
@@ -873,8 +927,8 @@ class Claims:
             pairs = self.bench_pairs(method, "dqn", unit)
             if pairs is None:
                 return self.not_tested(f"T4-overhead-{method}", statistic, self.no_bench())
-            readings.append(Reading(unit, "%", estimate(*stats.paired_ratio(*pairs), lambda r: 100.0 * (r - 1.0)),
-                                    paper))
+            est = estimate(stats.paired_ratio, *pairs, transform=lambda r: 100.0 * (r - 1.0))
+            readings.append(Reading(unit, "%", est, paper))
         n = len(pairs[0])
         return self.row(f"T4-overhead-{method}", statistic, "band", readings, self.gates(seeds=list(range(n))), bounds,
                         n_seeds=n)
@@ -889,7 +943,7 @@ class Claims:
         if runs is None:
             return self.not_tested(id_, statistic, self.no_bench())
         shares = [100.0 * r["wall"][part] / r["wall"]["total"] for _, r in sorted(runs.items())]
-        est = estimate(*stats.mean_interval(np.array(shares)))
+        est = estimate(stats.mean_interval, np.array(shares))
         if not mapped:
             return self.not_tested(id_, statistic, "implementation-specific: the paper does not say which "
                                    "operations its \"DQN base components\" and \"other operations\" time, and our "
@@ -904,7 +958,7 @@ class Claims:
         pairs = self.bench_pairs("ars_dqn", "dqn", "per 100 episodes")
         if pairs is None:
             return self.not_tested("T5-absolute", statistic, self.no_bench())
-        est = estimate(*stats.mean_interval(pairs[0] - pairs[1]))
+        est = estimate(stats.mean_interval, pairs[0] - pairs[1])
         return self.not_tested("T5-absolute", statistic, "machine-specific: seconds depend on the hardware, the "
                                "map size and the episode lengths; the comparable form is the relative overhead "
                                "(T4-time)", [Reading("", "s", est, PAPER["absolute_overhead_seconds"])])
@@ -938,8 +992,8 @@ class Claims:
                                    f"(benchmarks/train/{run.id}/seed*.tsv) are missing or lack max_rss")
         ars_bytes, dqn_bytes = sum(self.parameter_bytes(run).values()), sum(self.parameter_bytes(dqn).values())
         peak_bytes = np.array(peaks) * 2**20
-        extra = estimate(*stats.mean_interval(100.0 * (ars_bytes - dqn_bytes) / peak_bytes))
-        whole = estimate(*stats.mean_interval(100.0 * ars_bytes / peak_bytes))
+        extra = estimate(stats.mean_interval, 100.0 * (ars_bytes - dqn_bytes) / peak_bytes)
+        whole = estimate(stats.mean_interval, 100.0 * ars_bytes / peak_bytes)
         bound = PAPER["memory_share_percent"]
         return self.row("T6-share", statistic, "band", [Reading("extra", "share", extra, bound),
                                                          Reading("all", "share", whole, bound)], self.gates(),
@@ -1046,6 +1100,8 @@ class Claims:
     def all(self) -> list[Claim]:
         claims_ = [*self.performance(), *self.weight_sensitivity(), *self.cost(), *self.ablations(),
                    *self.method_claims()]
+        for claim in claims_:
+            family_wise(claim.rows)
         active = self.ars_activity()
         for claim in claims_:
             if claim.id in ARS_CLAIMS:
