@@ -36,13 +36,6 @@ def small_config(**changes) -> dict:
 # ---- intervals ------------------------------------------------------------------------------------
 
 
-def test_t_quantile_matches_the_tables():
-    df = [1, 2, 3, 4, 10, 30, 1e6]
-    table = [12.7062, 4.3027, 3.1824, 2.7764, 2.2281, 2.0423, 1.9600]
-    assert stats.t_quantile(0.975, df) == pytest.approx(table, abs=1e-4)
-    assert stats.t_quantile(0.95, 5.0) == pytest.approx(2.0150, abs=1e-4)
-
-
 @pytest.mark.parametrize("n_seeds", [3, 5])
 def test_t_intervals_keep_their_level(n_seeds):
     coverage = stats.coverage(n_seeds, trials=2000)

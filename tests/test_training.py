@@ -257,7 +257,8 @@ OTHER_VALUES = {"iddqn_weight": 0.4, "eppe_weight": 0.3, "eppe_adapt_every": 3, 
                 "per_eps": 0.1, "curriculum_stages": ["blank", "fishbone"], "curriculum_eval_every": 8,
                 "curriculum_eval_tasks": 3, "curriculum_threshold": 0.0, "curriculum_restart_exploration": True,
                 "her_strategy": "episode", "her_k": 2, "her_reward": "reward_only", "her_collisions": "relabel",
-                "seeds": [5], "reference_methods": ["her_dqn"], "sensitivity_weights": [0.2], "eval_layouts": ["leaf"], "rollout_episodes": 2,
+                "seeds": [5], "reference_methods": ["her_dqn"], "sensitivity_weights": [0.2], "eval_layouts": ["leaf"],
+                "rollout_episodes": 2,
                 "bootstrap_samples": 10, "smoothing_window": 3, "results_dir": "elsewhere", "figures_dir": "elsewhere"}
 
 

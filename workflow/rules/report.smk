@@ -9,10 +9,11 @@ ARS_SENSITIVITY = list(SENSITIVITY["ars_dqn"].values())
 FIRST_SEED_MODELS = {run.id: run_files(run.id, ROLLOUT_SEED, "model.safetensors", "summary.json")
                      for run in RUNS.values()}
 
-# A script's own code and the modules of workflow/scripts it imports (`imports`, besides analysis and
-# pipeline, which every script uses) are inputs: editing one redoes its outputs.
+# A script's own code and the modules of workflow/scripts it imports (`imports`, besides analysis,
+# the stats it imports, and pipeline, which every script uses) are inputs: editing one redoes its outputs.
 def scripts(name, *imports):
-    return [f"workflow/scripts/{module}.py" for module in (name, *imports, "analysis", "pipeline")]
+    modules = dict.fromkeys((name, *imports, "analysis", "stats", "pipeline"))
+    return [f"workflow/scripts/{module}.py" for module in modules]
 
 
 # Written by `clars bench --out {R}/benchmarks`, outside the DAG: an input of the claims only where it
@@ -78,7 +79,7 @@ rule tables:
 
 rule claims:
     input:
-        scripts("claims", "stats", "paper"),
+        scripts("claims", "paper"),
         config=f"{R}/config.yaml",
         runs=settled(ALL_SUMMARIES + ALL_EVALS + ALL_METRICS),
         benchmarks=settled(TRAIN_BENCHMARKS),  # peak memory of the training jobs (T6-share)
@@ -162,7 +163,7 @@ RLIABLE_FILES = ([f"{R}/tables/{name}.{ext}" for name in pipeline.RLIABLE_TABLES
 
 rule rliable_report:
     input:
-        scripts("rliable_report", "tables", "figures", "paper", "stats"),
+        scripts("rliable_report", "tables", "figures", "paper"),
         config=f"{R}/config.yaml",
         evals=settled(evals(MAIN.values(), [config["train_map"], *pipeline.unseen_layouts(config)])),
     output:

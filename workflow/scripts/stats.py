@@ -13,45 +13,21 @@ distinct resample means); t intervals, which widen with the few degrees of freed
   the Student-t interval of the mean log ratio, exponentiated (a geometric-mean ratio).
 
 Every function works elementwise over leading axes (one problem per leading index, seeds on the
-last axis), so `coverage` can check thousands of synthetic problems at once. Only numpy: the t
-quantile is computed here (`t_quantile`).
+last axis), so `coverage` can check thousands of synthetic problems at once. The t quantile is
+scipy's.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
+from scipy.stats import t as student_t
 
 LEVEL = 0.95
-_SIMPSON_POINTS = 201  # odd (Simpson's rule); the quantile is then exact to ~1e-8 at any df ≥ 1
-_NEWTON_STEPS = 30
 
 
 def t_quantile(p: float, df) -> np.ndarray:
-    """The ``p``-quantile (0.5 < p < 1) of Student's t with ``df`` ≥ 1 degrees of freedom, df
-    fractional as Welch's is.
-
-    With t = √df·tan θ, P(0 < T < t) = c ∫₀^θ cos^(df-1)φ dφ, c = Γ((df+1)/2) / (√π Γ(df/2)):
-    a bounded integrand on a bounded interval, so Simpson's rule is accurate, and Newton's method
-    on θ converges from any start because the integral is concave in θ.
-    """
-    df = np.asarray(df, np.float64)
-    unique, where = np.unique(df, return_inverse=True)  # the simulations repeat a few df values
-    log_gamma = np.vectorize(math.lgamma, otypes=[np.float64])
-    c = np.exp(log_gamma((unique + 1) / 2) - log_gamma(unique / 2)) / math.sqrt(math.pi)
-    u = np.linspace(0.0, 1.0, _SIMPSON_POINTS)
-    simpson = np.ones(_SIMPSON_POINTS)
-    simpson[1:-1:2], simpson[2:-1:2] = 4.0, 2.0
-    simpson /= 3 * (_SIMPSON_POINTS - 1)
-    theta = np.arctan(1.96 / np.sqrt(unique))  # the normal quantile's angle: a few steps from the root
-    for _ in range(_NEWTON_STEPS):
-        integral = theta * (np.cos(theta[:, None] * u) ** (unique[:, None] - 1) @ simpson)
-        step = (p - 0.5 - c * integral) / (c * np.cos(theta) ** (unique - 1))
-        theta = np.clip(theta + step, 0.0, math.pi / 2 - 1e-12)
-        if np.all(np.abs(step) < 1e-12):
-            break
-    return (np.sqrt(unique) * np.tan(theta))[where].reshape(df.shape)
+    """The ``p``-quantile of Student's t with ``df`` degrees of freedom (fractional, as Welch's is)."""
+    return student_t.ppf(p, np.asarray(df, np.float64))
 
 
 def _mean_var_n(group) -> tuple[np.ndarray, np.ndarray, int]:
