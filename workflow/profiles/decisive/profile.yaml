@@ -5,10 +5,16 @@
 #     snakemake --workflow-profile workflow/profiles/decisive trained                         # wave 1: seeds 0-2
 #     snakemake --workflow-profile workflow/profiles/decisive trained --config 'seeds=[3,4]'  # wave 2: seeds 3-4
 #
-# When every run of a wave is trained and evaluated, its staging/ folders move into results/,
-# workflow/config.yaml takes decisive.yaml's values, and `snakemake --cores 2` re-derives the report
-# from results/ (README, "Reproducing the pinned run"). Finished runs are committed as they come;
-# a killed job resumes from its checkpoint (git ignores checkpoints).
+# When every run of a wave is trained and evaluated (`snakemake -n` of the line above has no job left):
+#   1. wave 1: `git rm -r` the 200000-step runs' folders in results/ (runs, eval, logs, benchmarks,
+#      rollouts); then `git mv` each of staging/runs/<run>/seed<k> (and config.yaml), staging/eval/...,
+#      staging/logs/..., staging/benchmarks/... to the same place under results/;
+#   2. workflow/config.yaml takes decisive.yaml's training values, reference_methods and the seeds
+#      trained so far ([0, 1, 2], then [0, 1, 2, 3, 4]);
+#   3. `snakemake --cores 2` makes the rollouts, tables, figures, CLAIMS.md and PROVENANCE.json from
+#      results/ (it must train nothing: check with `snakemake -n` first).
+# Finished runs are committed as they come; a killed job resumes from its checkpoint (git ignores
+# checkpoints).
 cores: 2                 # each training job takes 1 core and owns it for ~40-60 minutes here
 printshellcmds: true
 show-failed-logs: true
