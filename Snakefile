@@ -21,6 +21,11 @@ min_version("9.0")
 # The rules call `clars` and `python`: take them from the environment Snakemake itself runs in, so
 # `.venv/bin/snakemake` works without activating the virtual environment first.
 os.environ["PATH"] = os.pathsep.join([str(Path(sys.executable).parent), os.environ.get("PATH", "")])
+
+
+envvars:
+    "PATH",  # the rules' commands are found on it (and a remote executor passes it on)
+
 sys.path.insert(0, str(Path(workflow.basedir) / "workflow" / "scripts"))
 import pipeline  # noqa: E402  (workflow/scripts/pipeline.py: run ids, roles, clars train arguments)
 

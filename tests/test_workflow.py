@@ -742,6 +742,19 @@ def test_smoke_profile_exercises_checkpoints_evaluations_and_every_curriculum_st
     assert cfg["learning_starts"] < cfg["total_steps"]
 
 
+def test_snakemake_lint_finds_only_what_the_readme_explains():
+    out = snakemake("--lint")
+    found, where = set(), ""
+    for line in (out.stdout + out.stderr).splitlines():
+        if line.startswith("Lints for "):
+            where = line.split("(")[0].removeprefix("Lints for ").strip()
+        elif line.startswith("    * "):
+            found.add((where, line.removeprefix("    * ").rstrip(":")))
+    conda = "Specify a conda environment or container for each rule."
+    assert {lint for _, lint in found} <= {conda, "No log directive defined"}, found
+    assert {where for where, lint in found if lint != conda} == {"rule run_config"}
+
+
 def test_a_config_failing_the_schema_stops_before_any_job(tmp_path):
     out = snakemake("--config", "total_steps=0", f"results_dir={tmp_path}/results", f"figures_dir={tmp_path}/fig")
     assert out.returncode != 0

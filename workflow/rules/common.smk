@@ -62,3 +62,61 @@ EVAL_BENCHMARKS = [f"{R}/benchmarks/eval/{run_id}/seed{seed}/{layout}.tsv"
                    for run_id in RUNS for seed in SEEDS for layout in LAYOUTS]
 ALL_OUTPUTS = [f"{R}/config.yaml", *TABLE_FILES, f"{R}/CLAIMS.md", f"{R}/tables/claims.csv", *FIGURE_FILES,
                *ROLLOUT_FILES, f"{R}/PROVENANCE.json"]
+
+
+# ---- what the report rules read (workflow/rules/report.smk) ----------------------------------------
+
+ALL_SUMMARIES = summaries(RUNS.values())
+ALL_EVALS = evals(RUNS.values())
+ALL_METRICS = metrics(RUNS.values())
+ARS_SENSITIVITY = list(SENSITIVITY["ars_dqn"].values())
+FIRST_SEED_MODELS = {run.id: run_files(run.id, ROLLOUT_SEED, "model.safetensors", "summary.json")
+                     for run in RUNS.values()}
+
+# A script's own code and the modules of workflow/scripts it imports (`imports`, besides analysis,
+# the stats it imports, and pipeline, which every script uses) are inputs: editing one redoes its outputs.
+def scripts(name, *imports):
+    modules = dict.fromkeys((name, *imports, "analysis", "stats", "pipeline"))
+    return [f"workflow/scripts/{module}.py" for module in modules]
+
+
+# Written by `clars bench --out {R}/benchmarks`, outside the DAG: an input of the claims only where it
+# exists, so a fresh results folder still builds (the time claims T4 and T5 are then "not tested", no
+# controlled benchmark). Not settled: a newer benchmark re-derives CLAIMS.md.
+BENCH_JSON = f"{R}/benchmarks/bench.json"
+
+
+# `verify`'s re-derived files, for a look after a diff, and its log, outside the results folder.
+VERIFY_DIR = f"build/verify/{re.sub(r'[^A-Za-z0-9_.-]+', '_', R)}"
+VERIFY_LOG = f"build/verify/logs/{re.sub(r'[^A-Za-z0-9_.-]+', '_', R)}.log"
+
+
+def curves(runs):
+    """What a curve figure reads: metrics, and summaries (a curriculum run's stage changes)."""
+    runs = list(runs)
+    return [*metrics(runs), *summaries(runs)]
+
+
+FIGURE_INPUTS = {
+    "fig2_rewards": curves(COMPARED.values()),
+    "fig2_rewards_total": curves(COMPARED.values()),
+    "fig3_weight_sensitivity": curves(r for by_w in SENSITIVITY.values() for r in by_w.values()),
+    "fig4_ablation": curves(ABLATION.values()),
+    "fig_greedy_success": curves(COMPARED.values()),
+    "fig_w_r_in": curves(ARS_SENSITIVITY),
+    "fig_intrinsic_reward": [*(f for run in [ABLATION["full"], *ARS_SENSITIVITY] for f in FIRST_SEED_MODELS[run.id]),
+                             pipeline.map_file(config["train_map"]), pipeline.tasks_file(config["train_map"])],
+    "fig_trajectories": [
+        *(f for run in MAIN.values() for f in FIRST_SEED_MODELS[run.id]),
+        *(f for layout in pipeline.unseen_layouts(config) for f in (pipeline.map_file(layout), pipeline.tasks_file(layout))),
+        *(f"{R}/eval/{run.id}/seed{ROLLOUT_SEED}/{layout}.json" for run in MAIN.values()  # where the methods differ
+          for layout in pipeline.unseen_layouts(config)),
+    ],
+}
+
+
+
+
+def results_folder(wc, input):
+    """A report rule's results folder, where its input config lies (``{R}/config.yaml``)."""
+    return os.path.dirname(input.config)

@@ -2,51 +2,6 @@
 # The scripts are plain command-line programs (python workflow/scripts/<name>.py --help) whose
 # work is done by importable functions, tested in tests/test_workflow.py.
 
-ALL_SUMMARIES = summaries(RUNS.values())
-ALL_EVALS = evals(RUNS.values())
-ALL_METRICS = metrics(RUNS.values())
-ARS_SENSITIVITY = list(SENSITIVITY["ars_dqn"].values())
-FIRST_SEED_MODELS = {run.id: run_files(run.id, ROLLOUT_SEED, "model.safetensors", "summary.json")
-                     for run in RUNS.values()}
-
-# A script's own code and the modules of workflow/scripts it imports (`imports`, besides analysis,
-# the stats it imports, and pipeline, which every script uses) are inputs: editing one redoes its outputs.
-def scripts(name, *imports):
-    modules = dict.fromkeys((name, *imports, "analysis", "stats", "pipeline"))
-    return [f"workflow/scripts/{module}.py" for module in modules]
-
-
-# Written by `clars bench --out {R}/benchmarks`, outside the DAG: an input of the claims only where it
-# exists, so a fresh results folder still builds (the time claims T4 and T5 are then "not tested", no
-# controlled benchmark). Not settled: a newer benchmark re-derives CLAIMS.md.
-BENCH_JSON = f"{R}/benchmarks/bench.json"
-
-
-VERIFY_DIR = "build/verify/" + re.sub(r"[^A-Za-z0-9_.-]+", "_", R)  # re-derived files, for a look after a diff
-
-
-def curves(runs):
-    """What a curve figure reads: metrics, and summaries (a curriculum run's stage changes)."""
-    runs = list(runs)
-    return metrics(runs) + summaries(runs)
-
-
-FIGURE_INPUTS = {
-    "fig2_rewards": curves(COMPARED.values()),
-    "fig2_rewards_total": curves(COMPARED.values()),
-    "fig3_weight_sensitivity": curves(r for by_w in SENSITIVITY.values() for r in by_w.values()),
-    "fig4_ablation": curves(ABLATION.values()),
-    "fig_greedy_success": curves(COMPARED.values()),
-    "fig_w_r_in": curves(ARS_SENSITIVITY),
-    "fig_intrinsic_reward": [f for run in [ABLATION["full"], *ARS_SENSITIVITY] for f in FIRST_SEED_MODELS[run.id]]
-    + [pipeline.map_file(config["train_map"]), pipeline.tasks_file(config["train_map"])],
-    "fig_trajectories": [f for run in MAIN.values() for f in FIRST_SEED_MODELS[run.id]]
-    + [f for layout in pipeline.unseen_layouts(config) for f in (pipeline.map_file(layout), pipeline.tasks_file(layout))]
-    + [f"{R}/eval/{run.id}/seed{ROLLOUT_SEED}/{layout}.json" for run in MAIN.values()
-       for layout in pipeline.unseen_layouts(config)],  # which tasks the methods differ on
-}
-
-
 rule effective_config:
     """The config this pipeline ran with, after profile and command-line overrides: what the
     tables, figures and claims read, and what `verify` re-derives them with."""
@@ -68,8 +23,8 @@ rule tables:
     output:
         TABLE_FILES,
     params:
-        results=R,
-        out=f"{R}/tables",
+        results=results_folder,
+        out=lambda wc, output: os.path.dirname(output[0]),
     log:
         f"{R}/logs/tables.log",
     shell:
@@ -88,7 +43,7 @@ rule claims:
         claims=f"{R}/CLAIMS.md",
         csv=f"{R}/tables/claims.csv",
     params:
-        results=R,
+        results=results_folder,
     log:
         f"{R}/logs/claims.log",
     shell:
@@ -105,8 +60,8 @@ rule figure:
         png=f"{F}/{{figure}}.png",
         pdf=f"{F}/{{figure}}.pdf",
     params:
-        results=R,
-        out=F,
+        results=results_folder,
+        out=lambda wc, output: os.path.dirname(output.png),
     log:
         f"{R}/logs/figures/{{figure}}.log",
     shell:
@@ -130,7 +85,7 @@ rule provenance:
     output:
         f"{R}/PROVENANCE.json",
     params:
-        results=R,
+        results=results_folder,
     log:
         f"{R}/logs/provenance.log",
     shell:
@@ -147,7 +102,7 @@ rule verify:
         tmp=VERIFY_DIR,
         readme="--readme README.md" if R == "results" else "",  # the README shows the pinned tables
     log:
-        f"{VERIFY_DIR}.log",
+        VERIFY_LOG,
     shell:
         "python workflow/scripts/verify.py --results {params.results} --tmp {params.tmp} {params.readme}"
         " 2>&1 | tee {log}"
@@ -155,10 +110,10 @@ rule verify:
 
 # rliable's aggregates beside Table 3 (workflow/scripts/rliable_report.py): IQM and mean greedy success
 # with stratified-bootstrap intervals, and performance profiles, on the unseen layouts and the training
-# map. Not part of the default target: rliable and what it pulls in (arch, scipy, pandas, statsmodels,
+# map. Not part of the default target: rliable and what it pulls in (arch, pandas, statsmodels,
 # seaborn) are the `rliable` extra, not the default install. `snakemake --cores 1 rliable` writes them.
-RLIABLE_FILES = ([f"{R}/tables/{name}.{ext}" for name in pipeline.RLIABLE_TABLES for ext in pipeline.TABLE_FORMATS]
-                 + [f"{F}/{name}.{ext}" for name in pipeline.RLIABLE_FIGURES for ext in pipeline.FIGURE_FORMATS])
+RLIABLE_FILES = [*(f"{R}/tables/{name}.{ext}" for name in pipeline.RLIABLE_TABLES for ext in pipeline.TABLE_FORMATS),
+                 *(f"{F}/{name}.{ext}" for name in pipeline.RLIABLE_FIGURES for ext in pipeline.FIGURE_FORMATS)]
 
 
 rule rliable_report:
@@ -169,9 +124,9 @@ rule rliable_report:
     output:
         RLIABLE_FILES,
     params:
-        results=R,
-        tables=f"{R}/tables",
-        figures=F,
+        results=results_folder,
+        tables=lambda wc, output: os.path.dirname(output[0]),
+        figures=lambda wc, output: os.path.dirname(output[-1]),
     log:
         f"{R}/logs/rliable_report.log",
     shell:

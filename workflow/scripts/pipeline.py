@@ -90,10 +90,9 @@ def ars_dqn_run(w) -> Run:
 
 
 def main_runs(config: dict) -> dict[str, Run]:
-    """The paper's comparison (Tables 2-3, Figure 2), by method: IDDQN at ``iddqn_weight``."""
-    return {"dqn": Run("dqn", "dqn"), "iddqn": iddqn_run(config["iddqn_weight"]),
-            "eppe_dqn": Run("eppe_dqn", "eppe_dqn"), "count_dqn": Run("count_dqn", "count_dqn"),
-            "clars_dqn": Run("clars_dqn", "clars_dqn")}
+    """The paper's comparison (Tables 2-3, Figure 2), by method in the order of clars.methods.METHODS:
+    each method's run under its own name, IDDQN's at ``iddqn_weight`` (it is also the weight study's)."""
+    return {m: iddqn_run(config["iddqn_weight"]) if m == "iddqn" else Run(m, m) for m in METHODS}
 
 
 def reference_runs(config: dict) -> dict[str, Run]:

@@ -22,6 +22,7 @@ from analysis import Estimate, Results
 from paper import PAPER
 from pipeline import (
     ABLATION_LABELS,
+    BASELINES,
     LABELS,
     ablation_runs,
     ars_dqn_main,
@@ -228,7 +229,7 @@ def table3_unseen(res: Results) -> Table:
 def _cost_runs(res: Results) -> dict:
     """The methods of the paper's cost analysis: the baselines and ARS-DQN (and CLARS-DQN, ours)."""
     main = main_runs(res.config)
-    return {**{m: main[m] for m in ("dqn", "iddqn", "eppe_dqn", "count_dqn")}, "ars_dqn": ars_dqn_main(res.config),
+    return {**{m: main[m] for m in BASELINES}, "ars_dqn": ars_dqn_main(res.config),
             "clars_dqn": main["clars_dqn"]}
 
 
