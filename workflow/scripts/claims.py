@@ -565,6 +565,12 @@ class Claims:
             if not gate and entered < self.n_seeds:
                 gate = (f"curriculum incomplete: {self.label(run)} reached stage {start_stage} "
                         f"({self.cfg['curriculum_stages'][start_stage - 1]}) in {entered}/{self.n_seeds} seeds")
+        return self.target_row(id_, statistic, faster, slower, counts, reached, "steps", gate)
+
+    def target_row(self, id_, statistic, faster, slower, counts, reached, unit, gate) -> Row:
+        """"``faster`` gets to the target first": count(slower) − count(faster) over seeds (``counts``
+        per run, one per seed, nan where a seed never started counting; ``reached`` per run and seed),
+        rule 4 for runs that never got there."""
         complete = not any(np.isnan(c).any() for c in counts.values())
         est = estimate(stats.linear_combination, [counts[slower], counts[faster]], [1.0, -1.0]) if complete else NAN
         # A run that never got there counts as its length, less than its true count: with only the
@@ -572,7 +578,7 @@ class Claims:
         # slower side larger (≥); with both, neither.
         cut = {run: not all(reached[run]) for run in (faster, slower)}
         bound = {(True, False): "≤", (False, True): "≥"}.get((cut[faster], cut[slower]), "")
-        row = self.row(id_, statistic, "direction", [Reading("", "steps", est, bound=bound)], gate)
+        row = self.row(id_, statistic, "direction", [Reading("", unit, est, bound=bound)], gate)
         if gate:
             return row
         missed = [f"{self.label(run)} in {sum(reached[run])}/{self.n_seeds} seeds"
@@ -887,16 +893,8 @@ class Claims:
             per_step = [float(self.res.summary(run.id, s)["wall"]["total"]) / self.run_length(run.id, s)
                         for s in self.res.seeds]
             seconds[run] = np.array([n * t for (n, _), t in zip(per_seed, per_step, strict=True)])
-            reached[run] = all(hit for _, hit in per_seed)
-        est = estimate(stats.linear_combination, [seconds[dqn], seconds[ars]], [1.0, -1.0])
-        bound = {(False, True): "≤", (True, False): "≥"}.get((reached[ars], reached[dqn]), "")
-        row = self.row("T4-offset", statistic, "direction", [Reading("", "s", est, bound=bound)], self.gates())
-        missing = [self.label(run) for run in (ars, dqn) if not reached[run]]
-        # rule 4: a cut-off count is a lower bound, so it decides only in the direction it cannot overturn
-        overturnable = {REPRODUCED: not reached[ars], NOT_REPRODUCED: not reached[dqn], INCONCLUSIVE: bool(missing)}
-        if missing and not row.reason and overturnable.get(row.verdict, False):
-            row.verdict, row.reason = INCONCLUSIVE, f"target not reached: by some run of {' and '.join(missing)}"
-        return row
+            reached[run] = [hit for _, hit in per_seed]
+        return self.target_row("T4-offset", statistic, ars, dqn, seconds, reached, "s", self.gates())
 
     def no_bench(self) -> str:
         name = self.bench_path.relative_to(self.res.root).as_posix()
