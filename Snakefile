@@ -33,6 +33,9 @@ import pipeline  # noqa: E402  (workflow/scripts/pipeline.py: run ids, roles, cl
 configfile: "workflow/config.yaml"
 
 
+report: "workflow/report/workflow.rst"  # `snakemake --report report.html`: the tables, figures and CLAIMS.md, captioned
+
+
 pipeline.retype_cli_lists(config)
 validate(config, "workflow/schemas/config.schema.yaml")
 

@@ -21,7 +21,9 @@ rule tables:
         config=f"{R}/config.yaml",
         runs=settled(ALL_SUMMARIES + ALL_EVALS + ALL_METRICS),
     output:
-        TABLE_FILES,
+        # the Markdown of each table in `snakemake --report`, captioned (workflow/report/)
+        [report(f, caption="../report/table.rst", category="Tables", labels={"table": Path(f).stem})
+         if f.endswith(".md") else f for f in TABLE_FILES],
     params:
         results=results_folder,
         out=lambda wc, output: os.path.dirname(output[0]),
@@ -40,7 +42,7 @@ rule claims:
         benchmarks=settled(TRAIN_BENCHMARKS),  # peak memory of the training jobs (T6-share)
         bench=lambda wc: [BENCH_JSON] if os.path.exists(BENCH_JSON) else [],  # the timing claims (T4, T5)
     output:
-        claims=f"{R}/CLAIMS.md",
+        claims=report(f"{R}/CLAIMS.md", caption="../report/claims.rst", category="Claims"),
         csv=f"{R}/tables/claims.csv",
     params:
         results=results_folder,
@@ -57,7 +59,8 @@ rule figure:
         config=f"{R}/config.yaml",
         runs=lambda wc: settled(FIGURE_INPUTS[wc.figure]),
     output:
-        png=f"{F}/{{figure}}.png",
+        png=report(f"{F}/{{figure}}.png", caption="../report/figure.rst", category="Figures",
+                   labels={"figure": "{figure}"}),
         pdf=f"{F}/{{figure}}.pdf",
     params:
         results=results_folder,
