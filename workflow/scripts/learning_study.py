@@ -447,13 +447,14 @@ def figure(runs: dict[str, list[dict]], path: Path):
             axes[row, col].set_ylabel("greedy success rate\n(fixed tasks of the map)")
             axes[row, col].set_ylim(-0.02, 1.02)
             axes[row, col].grid(alpha=0.3)
-            axes[row, col].legend(fontsize=7, loc="lower right")
+        # one legend per column, under it and off the curves: both rows draw the same settings
+        axes[1, col].legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16))
     fig.suptitle("Learning study: greedy success rate during training "
                  "(bold: mean over seeds, thin: each seed; DQN unless the setting says otherwise, see learning.md)")
     fig.tight_layout()
     for suffix, extra in ((".png", {"dpi": 110, "metadata": {"Software": None}}),
                           (".pdf", {"metadata": {"CreationDate": None}})):
-        fig.savefig(path.with_suffix(suffix), **extra)
+        fig.savefig(path.with_suffix(suffix), bbox_inches="tight", **extra)  # the legends below the panels too
     plt.close(fig)
 
 
