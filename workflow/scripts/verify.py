@@ -62,10 +62,16 @@ README_TABLES = ("table2_training", "table3_unseen")
 
 def readme_blocks(results: Path) -> dict[str, str]:
     """What the README shows between its markers, by block name, as generated from ``results``:
-    CLAIMS.md's count of verdicts (on the first screen), and the pinned Tables 2 and 3."""
-    counts = next(line for line in (results / "CLAIMS.md").read_text().splitlines() if line.startswith("**"))
+    CLAIMS.md's count of verdicts (on the first screen), the pinned Tables 2 and 3, and CLAIMS.md's
+    table of each configuration at a glance (where its curriculum got, its per-seed final success,
+    whether its curve flattened and by how much it still moved)."""
+    claims_md = (results / "CLAIMS.md").read_text().splitlines()
+    counts = next(line for line in claims_md if line.startswith("**"))
     tables = "\n\n".join((results / "tables" / f"{name}.md").read_text().strip() for name in README_TABLES)
-    return {"verdict": f"{counts} Claim by claim: [`results/CLAIMS.md`](results/CLAIMS.md).", "tables": tables}
+    start = next(i for i, line in enumerate(claims_md) if line.startswith("| configuration | run |"))
+    end = next((i for i in range(start, len(claims_md)) if not claims_md[i].startswith("|")), len(claims_md))
+    return {"verdict": f"{counts} Claim by claim: [`results/CLAIMS.md`](results/CLAIMS.md).", "tables": tables,
+            "runs": "\n".join(claims_md[start:end])}
 
 
 def markers(name: str) -> tuple[str, str]:
@@ -116,7 +122,8 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", required=True, help="results folder to check")
     parser.add_argument("--tmp", required=True, help="scratch folder for the re-derived files (emptied first)")
-    parser.add_argument("--readme", default=None, help="also check this README's copy of Tables 2 and 3")
+    parser.add_argument("--readme", default=None, help="also check this README's copies of the verdict count, "
+                        "Tables 2 and 3 and the configurations' table")
     parser.add_argument("--fix-readme", action="store_true", help="rewrite that copy from the pinned tables")
     args = parser.parse_args(argv)
     problems = verify(args.results, args.tmp)
