@@ -42,7 +42,7 @@ from clars.config import load_config, validate
 from clars.env import TaskSampler
 from clars.errors import ClarsError
 from clars.io import atomic_write, metrics_lines, write_json
-from clars.learner import Clock, QLearner, adam
+from clars.learner import Clock, QLearner
 from clars.mapfile import map_path, read_tasks, tasks_path
 from clars.methods import BASELINES, METHODS
 from clars.nets import GridCNN
@@ -187,16 +187,11 @@ def lean_cnn(height: int, width: int) -> GridCNN:
 
 
 def variant_learner(variant: str, cfg: dict, device) -> QLearner:
-    learner = QLearner(cfg, device)
+    """The shared learner with the CNN of ``variant`` (fp32 and bf16 use the default network)."""
     size = cfg["grid_size"]
-    if variant == "lean":
-        learner.q_net, learner.target_net = lean_cnn(size, size).to(device), lean_cnn(size, size).to(device)
-        learner.target_net.load_state_dict(learner.q_net.state_dict())
-    elif variant == "channels_last":
-        learner.q_net.to(memory_format=torch.channels_last)
-        learner.target_net.to(memory_format=torch.channels_last)
-    learner.optimizer = adam(learner.q_net.parameters(), cfg["learning_rate"])  # over the parameters as they are now
-    return learner
+    networks = {"lean": lambda: lean_cnn(size, size),
+                "channels_last": lambda: GridCNN(size, size, 4).to(memory_format=torch.channels_last)}
+    return QLearner(cfg, device, network=networks.get(variant))
 
 
 def prebuilt_batches(cfg: dict, device, count: int = 4) -> list[dict]:

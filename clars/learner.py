@@ -131,13 +131,15 @@ def td_penalty(td: torch.Tensor) -> torch.Tensor:
 
 class QLearner:
     """The Q-network, its target copy and its optimizer; ``update`` is one gradient step of loss (15)
-    with a hard target copy every ``target_update_steps`` gradient steps."""
+    with a hard target copy every ``target_update_steps`` gradient steps. ``network`` builds each of
+    the two networks (the shared CNN unless given: `clars bench` times other variants through it)."""
 
-    def __init__(self, cfg: dict, device):
+    def __init__(self, cfg: dict, device, network=None):
         size = cfg["grid_size"]
+        network = network or (lambda: GridCNN(size, size, 4))
         self.cfg = cfg
-        self.q_net = GridCNN(size, size, 4).to(device)
-        self.target_net = GridCNN(size, size, 4).to(device)
+        self.q_net = network().to(device)
+        self.target_net = network().to(device)
         self.target_net.load_state_dict(self.q_net.state_dict())
         self.optimizer = adam(self.q_net.parameters(), cfg["learning_rate"])
 
