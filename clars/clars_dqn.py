@@ -95,7 +95,7 @@ from clars.learner import Clock, QLearner, adam, gradient_step
 from clars.methods import CLARS_PARTS, keys_not_read
 from clars.nets import GridCNN
 from clars.replay import PrioritizedReplayBuffer, UniformReplay
-from clars.rewards import STORED_AS, QFeatureReward, intrinsic_reward, spread
+from clars.rewards import STORED_AS, intrinsic_reward, spread
 from clars.summary import final_summary, progress_eval
 
 
@@ -190,8 +190,7 @@ class ARS:
         with timers("ars"):
             value = self.critic(batch["obs"]).squeeze(1)  # one forward serves (13) and (16)
             if self.on:
-                if isinstance(self.r_eta, QFeatureReward):
-                    self.r_eta.track(batch["obs"])
+                self.r_eta.track(batch["obs"])  # q_features moves its feature mean; the others keep nothing
                 loss_eta = meta_gradient_loss(self.r_eta, q_net, value, batch, tau)
                 gradient_step(self.eta_optimizer, loss_eta, self.cfg["max_grad_norm"])
                 losses["loss_eta"] = check_finite(loss_eta.item(), "loss_eta", clock.episode, out)

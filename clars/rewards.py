@@ -24,15 +24,30 @@ KINDS = ("network", "q_features", "oracle")
 STORED_AS = {"network": "r_eta", "q_features": "r_head"}  # name in model.safetensors; the oracle has no weights
 
 
+class IntrinsicReward:
+    """What ARS asks of every r besides r(s, ·): ``track`` sees each batch that (13) trains on,
+    before its step; a no-op unless r keeps statistics of the states it is shown."""
+
+    def track(self, labels: torch.Tensor) -> None:
+        pass
+
+
+class CNNReward(IntrinsicReward, GridCNN):
+    """r_η: the shared CNN, tanh-bounded, its output layer starting at zero (no shaping at first)
+    unless ``zero_output`` is off (PyTorch's default initialisation, as ExploRS's reward network)."""
+
+    def __init__(self, size: int, zero_output: bool = True):
+        super().__init__(size, size, 4, bound=True)
+        if zero_output:
+            torch.nn.init.zeros_(self.head[-1].weight)
+            torch.nn.init.zeros_(self.head[-1].bias)
+
+
 def cnn_reward(size: int) -> GridCNN:
-    """r_η: the shared CNN, tanh-bounded, with its output layer starting at zero (no shaping at first)."""
-    net = GridCNN(size, size, 4, bound=True)
-    torch.nn.init.zeros_(net.head[-1].weight)
-    torch.nn.init.zeros_(net.head[-1].bias)
-    return net
+    return CNNReward(size)
 
 
-class QFeatureReward(nn.Module):
+class QFeatureReward(IntrinsicReward, nn.Module):
     """r(s, ·) = tanh(W (φ(s) − μ)), φ the Q-network's penultimate features (no gradient to Q),
     μ their running mean over the batches (13) is trained on, W starting at zero."""
 
@@ -57,7 +72,7 @@ class QFeatureReward(nn.Module):
         self.mean.lerp_(self.features(labels).mean(0), self.momentum)
 
 
-class OracleReward(nn.Module):
+class OracleReward(IntrinsicReward, nn.Module):
     """(13)'s maximiser: with exact advantages its ascent direction is positive only at Q's greedy action."""
 
     def __init__(self, q_net: GridCNN):

@@ -162,9 +162,8 @@ def eta_default_init():
     """r_η's output layer at PyTorch's default initialisation, as ExploRS's reward network starts,
     so the features below it get a gradient from the first step (ours starts it at zero)."""
     import clars.rewards
-    from clars.nets import GridCNN
 
-    clars.rewards.cnn_reward = lambda size: GridCNN(size, size, 4, bound=True)
+    clars.rewards.cnn_reward = lambda size: clars.rewards.CNNReward(size, zero_output=False)
 
 
 def huber():
