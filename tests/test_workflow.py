@@ -869,3 +869,27 @@ def test_a_figure_from_networks_has_the_same_bytes_whatever_the_cpus_float_kerne
                        check=True, env=env, cwd=REPO, capture_output=True)
         made[isa] = {ext: (out / f"{name}.{ext}").read_bytes() for ext in ("png", "pdf")}
     assert made["SSE41"] == made["DEFAULT"]
+
+
+def test_staged_lists_the_files_of_finished_runs_only(tmp_path, capsys):
+    import staged
+
+    cfg = staged.wave_config([0, 1])
+    staging = tmp_path / "staging"
+    for seed in (0, 1):  # dqn seed 0 finished and evaluated, seed 1 still training
+        run = staging / "runs" / "dqn" / f"seed{seed}"
+        run.mkdir(parents=True)
+        (run / "metrics.jsonl.partial").write_text("{}\n")
+    (staging / "runs" / "dqn" / "config.yaml").write_text("gamma: 0.95\n")
+    (staging / "runs" / "dqn" / "seed0" / "summary.json").write_text("{}")
+    for layout in cfg["eval_layouts"]:
+        out = staging / "eval" / "dqn" / "seed0" / f"{layout}.json"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text("{}")
+    staged.main(["--files", "--seeds", "0", "1", "--staging", str(staging)])
+    files = capsys.readouterr().out.split()
+    assert f"{staging}/runs/dqn/seed0" in files and f"{staging}/runs/dqn/config.yaml" in files
+    assert not any("seed1" in f for f in files)
+    staged.main(["--seeds", "0", "1", "--staging", str(staging)])
+    n_runs = len(pipeline.all_runs(cfg)) * 2
+    assert capsys.readouterr().out.startswith(f"{staging}: 1 of {n_runs} runs finished and evaluated")

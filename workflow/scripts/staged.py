@@ -1,0 +1,67 @@
+"""The finished runs of a run trained in waves into a staging folder (workflow/profiles/decisive):
+which are done, and the files to commit for them.
+
+    python workflow/scripts/staged.py                         # how far the wave is, run by run
+    git add $(python workflow/scripts/staged.py --files)      # every finished run's files, none in progress
+
+A run counts as finished when its summary.json and its evaluation on every layout exist; its files
+are its folder (less the checkpoint, which git ignores), its configuration's config.yaml, its
+evaluations, logs and benchmark records.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pipeline import all_runs, read_yaml
+
+REPO = Path(__file__).resolve().parents[2]
+PROFILE = REPO / "workflow" / "profiles" / "decisive" / "decisive.yaml"
+
+
+def wave_config(seeds: list[int] | None) -> dict:
+    config = {**read_yaml(REPO / "workflow" / "config.yaml"), **read_yaml(PROFILE)}
+    if seeds is not None:
+        config["seeds"] = seeds
+    return config
+
+
+def finished_files(staging: Path, run_id: str, seed: int, layouts: list[str]) -> list[Path] | None:
+    """The files of a finished run, or None while it is in progress (or not started)."""
+    run = staging / "runs" / run_id / f"seed{seed}"
+    evals = [staging / "eval" / run_id / f"seed{seed}" / f"{layout}.json" for layout in layouts]
+    if not (run / "summary.json").exists() or not all(e.exists() for e in evals):
+        return None
+    logs, benchmarks = staging / "logs", staging / "benchmarks"
+    return [staging / "runs" / run_id / "config.yaml", run, *evals,
+            logs / "train" / run_id / f"seed{seed}.log", logs / "eval" / run_id / f"seed{seed}",
+            benchmarks / "train" / run_id / f"seed{seed}.tsv", benchmarks / "eval" / run_id / f"seed{seed}"]
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--files", action="store_true", help="print the finished runs' files (for git add)")
+    parser.add_argument("--seeds", type=int, nargs="+", help="the wave's seeds (default: decisive.yaml's)")
+    parser.add_argument("--staging", type=Path, help="the staging folder (default: decisive.yaml's results_dir)")
+    args = parser.parse_args(argv)
+    config = wave_config(args.seeds)
+    staging = args.staging or Path(config["results_dir"])  # relative to the repository root, where it runs
+    done, files = [], []
+    for run_id in all_runs(config):
+        for seed in config["seeds"]:
+            found = finished_files(staging, run_id, seed, config["eval_layouts"])
+            if found is not None:
+                done.append(f"{run_id}/seed{seed}")
+                files += [str(p) for p in found if p.exists()]
+    if args.files:
+        print("\n".join(dict.fromkeys(files)))
+        return
+    total = len(all_runs(config)) * len(config["seeds"])
+    print(f"{staging}: {len(done)} of {total} runs finished and evaluated "
+          f"(seeds {', '.join(map(str, config['seeds']))}){': ' if done else ''}{', '.join(done)}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
