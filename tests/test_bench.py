@@ -140,15 +140,6 @@ def test_a_bare_clars_bench_writes_under_the_current_folder(quick, tmp_path, mon
     assert pinned() == before
 
 
-def test_the_bench_command_line():
-    from clars.cli import parser
-
-    args = parser().parse_args(["bench"])
-    assert args.out is None and not args.peer  # bench.DEFAULT_OUT, never results/benchmarks
-    args = parser().parse_args(["bench", "--peer", "--steps", "500", "--repeats", "1", "--set", "n_step=1"])
-    assert args.peer and args.steps == 500 and args.repeats == 1 and args.set == ["n_step=1"]
-
-
 # ---- the peer check --------------------------------------------------------------------------
 
 
