@@ -16,6 +16,9 @@ rule evaluate:
     benchmark:
         f"{R}/benchmarks/eval/{{run_id}}/seed{{seed}}/{{layout}}.tsv"
     threads: 1
+    # Before any training job that is ready too: a finished run is then complete (and committable)
+    # within seconds, not after the next runs' hour.
+    priority: 1
     shell:
         "clars evaluate --checkpoint {params.run} --map {wildcards.layout} --out {output} > {log} 2>&1"
 
