@@ -875,7 +875,10 @@ class Claims:
                   "memory overhead (but only 4% of total memory) result in substantial performance improvements.",
                   [self.memory_share()],
                   "Total memory: the training job's peak resident memory (Snakemake's benchmark max_rss), Python and "
-                  "torch included. \"Only 4%\" read as a bound, for the extra parameters and for all of them."),
+                  "torch included. \"Only 4%\" read as a bound, for the extra parameters and for all of them, not as a "
+                  "magnitude within a factor 2 as other numbers are: \"only\" claims the share is small, and the "
+                  "denominator is the machine's whole process (Python, torch, the replay buffer), so a band around 4% "
+                  "would test the software stack, not the method."),
         ]
 
     def time_to_target_row(self) -> Row:
