@@ -70,6 +70,7 @@ def test_every_configuration_trains_as_when_the_learner_was_frozen(run_id, tmp_p
     recorded = json.loads(FINGERPRINTS.read_text()) if FINGERPRINTS.exists() else {}
     if this_cpu() not in recorded:
         pytest.skip(f"no fingerprints for {this_cpu()} in {FINGERPRINTS.name} (recorded on: {', '.join(recorded)})")
+    assert run_id in recorded[this_cpu()], f"{run_id}: a configuration without a fingerprint; record them anew"
     assert fingerprint(RUNS[run_id], tmp_path / "run") == recorded[this_cpu()][run_id]
 
 
