@@ -29,7 +29,7 @@ class IntrinsicReward:
     before its step; a no-op unless r keeps statistics of the states it is shown."""
 
     def track(self, labels: torch.Tensor) -> None:
-        pass
+        """Nothing to keep (the default); QFeatureReward moves its feature mean."""
 
 
 class CNNReward(IntrinsicReward, GridCNN):

@@ -182,13 +182,8 @@ def write_run(run_dir: str | Path, every: int = EVERY) -> Path:
     run_dir = Path(run_dir)
     summary = run_dir / "summary.json"
     cfg = json.loads(summary.read_text(encoding="utf-8")).get("config", {}) if summary.exists() else {}
+    path, lines = metrics_path(run_dir), metrics_lines(run_dir)  # an unreadable file fails before any writing
     curves = Curves(run_dir / FOLDER, cfg, every)
-    path = metrics_path(run_dir)
-    try:
-        lines = metrics_lines(run_dir)
-    except ClarsError:
-        curves.writer.close()
-        raise
     for number, line in enumerate(lines, 1):
         try:
             curves.add(json.loads(line))

@@ -21,14 +21,13 @@ import torch
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "workflow" / "scripts"))
 import pipeline  # noqa: E402
+from staged import wave_config  # noqa: E402  (the config the staged run trains with)
 
 from clars.common import MODEL, cpu_model  # noqa: E402
 from clars.io import metrics_lines  # noqa: E402
 from clars.methods import PIPELINE_KEYS  # noqa: E402
 
 FINGERPRINTS = Path(__file__).with_name("frozen.json")
-# The run being pinned trains with workflow/config.yaml under these overrides while it is staged.
-STAGED = REPO / "workflow" / "profiles" / "decisive" / "decisive.yaml"
 # Small enough for seconds, with every part at work: ε reaches its floor at 200 steps (ARS's late
 # start), the curriculum advances at each of its evaluations, HER relabels, EPPE adapts.
 TINY = {"total_steps": 400, "n_envs": 4, "learning_starts": 16, "batch_size": 8, "final_eval_tasks": 10,
@@ -37,14 +36,7 @@ TINY = {"total_steps": 400, "n_envs": 4, "learning_starts": 16, "batch_size": 8,
         "exploration_fraction": 0.5, "buffer_size": 2000, "ars_window": 256, "eppe_adapt_every": 5}
 
 
-def pipeline_config() -> dict:
-    config = pipeline.read_yaml(REPO / "workflow" / "config.yaml")
-    if STAGED.exists():
-        config.update(pipeline.read_yaml(STAGED))
-    return config
-
-
-RUNS = pipeline.all_runs(pipeline_config())
+RUNS = pipeline.all_runs(wave_config())
 
 
 def this_cpu() -> str:
@@ -55,7 +47,7 @@ def fingerprint(run: pipeline.Run, out: Path) -> dict:
     """sha256 of the short run's metrics (less wall times) and of its model file."""
     from clars.cli import main
 
-    config = {k: v for k, v in pipeline_config().items() if k not in PIPELINE_KEYS}
+    config = {k: v for k, v in wave_config().items() if k not in PIPELINE_KEYS}
     config_file = out.with_suffix(".yaml")
     config_file.write_text(pipeline.run_config_text({**config, **TINY}, run))  # as the pipeline writes it
     main(["train", *pipeline.train_args(run).split(), "--config", str(config_file), "--seed", "0", "--out", str(out),

@@ -87,8 +87,8 @@ BENCH_JSON = f"{R}/benchmarks/bench.json"
 
 
 # `verify`'s re-derived files, for a look after a diff, and its log, outside the results folder.
-VERIFY_DIR = f"build/verify/{re.sub(r'[^A-Za-z0-9_.-]+', '_', R)}"
-VERIFY_LOG = f"build/verify/logs/{re.sub(r'[^A-Za-z0-9_.-]+', '_', R)}.log"
+_VERIFY_NAME = re.sub(r"[^A-Za-z0-9_.-]+", "_", R)
+VERIFY_DIR, VERIFY_LOG = f"build/verify/{_VERIFY_NAME}", f"build/verify/logs/{_VERIFY_NAME}.log"
 
 
 def curves(runs):
@@ -113,8 +113,6 @@ FIGURE_INPUTS = {
           for layout in pipeline.unseen_layouts(config)),
     ],
 }
-
-
 
 
 def results_folder(wc, input):

@@ -21,8 +21,10 @@ REPO = Path(__file__).resolve().parents[2]
 PROFILE = REPO / "workflow" / "profiles" / "decisive" / "decisive.yaml"
 
 
-def wave_config(seeds: list[int] | None) -> dict:
-    config = {**read_yaml(REPO / "workflow" / "config.yaml"), **read_yaml(PROFILE)}
+def wave_config(seeds: list[int] | None = None) -> dict:
+    """The config the staged run trains with: workflow/config.yaml under the decisive profile's
+    overrides (while it exists), and ``seeds`` if given."""
+    config = {**read_yaml(REPO / "workflow" / "config.yaml"), **(read_yaml(PROFILE) if PROFILE.exists() else {})}
     if seeds is not None:
         config["seeds"] = seeds
     return config
