@@ -11,6 +11,8 @@ and over a run, and the step is the fair unit. The sections of bench.json and be
 * ``methods``: time per 100 episodes and per 1000 steps, and the ratios to DQN (Table 4).
 * ``breakdown``: ARS-DQN's time by the loop's timers, ARS / Q-network / other (Table 5).
 * ``memory``: parameters and MiB of each network a method trains (Table 6).
+* ``inference``: seconds per greedy step of each method's trained policy, one state at a time
+  (the paper's section 4.1, "single-step inference time"), the methods in turn over many rounds.
 * ``network``: Q updates per second of the shared CNN in fp32, bf16 autocast, channels-last and
   a leaner CNN, and at grid sizes 12, 16 and 32. These call the real `QLearner.update` on
   pre-built batches, because the variants are no options of the training loop: on identical
@@ -41,11 +43,12 @@ from clars.common import batch_tensors, cpu_model, training_device
 from clars.config import load_config, validate
 from clars.env import TaskSampler
 from clars.errors import ClarsError
+from clars.evaluate import load_policy
 from clars.io import atomic_write, metrics_lines, write_json
 from clars.learner import Clock, QLearner
 from clars.mapfile import map_path, read_tasks, tasks_path
 from clars.methods import BASELINES, METHODS
-from clars.nets import GridCNN
+from clars.nets import GridCNN, build_labels
 
 # Where a bare `clars bench` writes: never the pinned results/benchmarks, which only the pipeline
 # or an explicit --out writes.
@@ -54,6 +57,10 @@ DEFAULT_OUT = "bench-out"
 DEFAULT_STEPS, DEFAULT_REPEATS, DEFAULT_UPDATES = 10_000, 3, 200
 # --quick: a tiny configuration, to check the benchmark itself within seconds.
 QUICK_STEPS, QUICK_REPEATS, QUICK_UPDATES = 96, 1, 4
+# Greedy steps timed per method and round, and rounds (every method once per round, in turn):
+# one step is ~0.3 ms, so the section takes seconds, and its ratios pair many rounds.
+INFERENCE_STATES, INFERENCE_ROUNDS = 1000, 10
+QUICK_INFERENCE_STATES, QUICK_INFERENCE_ROUNDS = 20, 2
 QUICK_OVERRIDES = {"n_envs": 4, "batch_size": 8, "buffer_size": 2000, "learning_starts": 16, "train_frequency": 4,
                    "final_eval_tasks": 4, "eval_tasks": 4, "curriculum_eval_tasks": 4, "eval_every": 32}
 
@@ -260,6 +267,45 @@ def network_section(cfg: dict, updates: int, repeats: int) -> dict:
 
 
 # ---------------------------------------------------------------------------------------------
+# Single-step inference: the greedy step of a trained policy
+
+
+def greedy_step_seconds(q_net, obstacles, states) -> float:
+    """Seconds per greedy step, one state at a time as an agent acts: its label matrix, the
+    Q-network's forward pass and the argmax."""
+    map_id = torch.zeros(1, dtype=torch.long, device=obstacles.device)
+    with torch.inference_mode():
+        int(q_net(build_labels(obstacles, map_id, *states[0])).argmax())  # first call allocates
+        t0 = time.perf_counter()
+        for agent, goal in states:
+            int(q_net(build_labels(obstacles, map_id, agent, goal)).argmax())  # int(): the action reaches the host
+        return (time.perf_counter() - t0) / len(states)
+
+
+def inference_section(cfg: dict, runs_dir: Path, n_states: int, rounds: int) -> dict:
+    """Seconds per greedy step of each timed method's policy (its seed-0 run of this benchmark), on
+    the same ``n_states`` random states of the training map; every method once per round, in turn,
+    and the ratio to DQN paired by round. Every method acts with its Q-network alone: ARS, PER and
+    the curriculum shape training only."""
+    device = training_device(cfg)
+    blocked = layouts.LAYOUTS[cfg["train_map"]](cfg["grid_size"])
+    obstacles = torch.from_numpy(blocked.astype(np.int8)[None]).to(device)
+    agents, goals = TaskSampler(blocked).sample(np.random.default_rng(0), n_states)
+    states = [(torch.from_numpy(a[None]).to(device), torch.from_numpy(g[None]).to(device))
+              for a, g in zip(agents, goals, strict=True)]
+    policies = {m: load_policy(runs_dir / f"{m}-s0")[0].to(device) for m in TIMED}
+    seconds = {m: [] for m in TIMED}
+    for _ in range(rounds):
+        for method, q_net in policies.items():
+            seconds[method].append(greedy_step_seconds(q_net, obstacles, states))
+    micro = {m: [1e6 * s for s in values] for m, values in seconds.items()}
+    return {"map": cfg["train_map"], "states": n_states, "rounds": rounds, "device": str(device),
+            "methods": {m: {"label": TIMED[m], "microseconds_per_step": spread(micro[m]),
+                            "ratio_to_dqn": spread(a / b for a, b in zip(micro[m], micro["dqn"], strict=True)),
+                            "rounds": [round(x, 3) for x in micro[m]]} for m in TIMED}}
+
+
+# ---------------------------------------------------------------------------------------------
 # The benchmark
 
 
@@ -271,7 +317,8 @@ def machine(runs: list[dict], load_start) -> dict:
             "cpu_share": spread(r["cpu_share"] for r in runs)}
 
 
-def run_bench(cfg: dict, steps: int, repeats: int, updates: int, runs_dir: Path) -> dict:
+def run_bench(cfg: dict, steps: int, repeats: int, updates: int, runs_dir: Path,
+              inference: tuple[int, int] = (INFERENCE_STATES, INFERENCE_ROUNDS)) -> dict:
     """Every timed run (their folders go to ``runs_dir``) and the network section; returns bench.json's content."""
     started, load_start = time.perf_counter(), os.getloadavg()
     cfg = bench_config(cfg, steps)
@@ -287,18 +334,21 @@ def run_bench(cfg: dict, steps: int, repeats: int, updates: int, runs_dir: Path)
                 total = run["wall"]["total"]
                 log(f"  {method:<10} seed {seed}: {per_unit(run, total, 'per_1000_steps'):7.2f} s / 1000 steps, "
                     f"{per_unit(run, total, 'per_100_episodes'):7.2f} s / 100 episodes")
+        log("greedy steps")
+        greedy = inference_section(cfg, runs_dir, *inference)
         log("network updates")
         network = network_section(cfg, updates, repeats)
     finally:
         torch.set_num_threads(threads)
     return {
-        "schema": "clars-bench/2",
+        "schema": "clars-bench/3",
         "machine": machine([r for rs in runs.values() for r in rs], load_start),
         "settings": {"steps": steps, "repeats": repeats, "seeds": list(range(repeats)), "map": cfg["train_map"],
                      "learning_starts": cfg["learning_starts"], "config": cfg},
         "methods": methods_section(runs),
         "breakdown": breakdown_section(runs["ars_dqn"]),
         "memory": memory_section(runs),
+        "inference": greedy,
         "network": network,
         "bench_seconds": round(time.perf_counter() - started, 1),
     }
@@ -448,11 +498,26 @@ def markdown(result: dict) -> str:
         nets = ", ".join(f"{k} {v['parameters']:,} ({v['mib']:.2f})" for k, v in row["networks"].items())
         lines.append(f"| {row['label']} | {nets} | {row['parameters']:,} | {row['mib']:.2f} "
                      f"| {row['ratio_to_dqn']:.3f} |")
-    n = result["network"]
+    g = result["inference"]
     lines += [
         "",
         "MiB = 2^20 bytes of float32 parameters of every network a method keeps while training "
         "(optimizer state and replay buffer not counted).",
+        "",
+        "## Single-step inference (paper section 4.1)",
+        "",
+        f"One greedy step of each method's trained policy (its seed-0 run above), one state at a time: the state's "
+        f"label matrix, the Q-network and the argmax, on {g['device']}. The same {g['states']} random states of "
+        f"{g['map']} for every method, {g['rounds']} rounds, the methods in turn; ratios pair the rounds. Every "
+        "method acts with its Q-network alone (ARS, PER and the curriculum shape training only).",
+        "",
+        "| Method | µs / greedy step | ratio to DQN |",
+        "| --- | --- | --- |",
+    ]
+    for row in g["methods"].values():
+        lines.append(f"| {row['label']} | {fmt(row['microseconds_per_step'], 1)} | {fmt(row['ratio_to_dqn'], 3)} |")
+    n = result["network"]
+    lines += [
         "",
         "## The shared CNN's update",
         "",
@@ -523,7 +588,9 @@ def cli_bench(args):
             name, report = "peer", peer_markdown(result)
         else:
             result = run_bench(cfg, steps or (QUICK_STEPS if args.quick else DEFAULT_STEPS), repeats,
-                               QUICK_UPDATES if args.quick else DEFAULT_UPDATES, Path(runs_dir))
+                               QUICK_UPDATES if args.quick else DEFAULT_UPDATES, Path(runs_dir),
+                               (QUICK_INFERENCE_STATES, QUICK_INFERENCE_ROUNDS) if args.quick
+                               else (INFERENCE_STATES, INFERENCE_ROUNDS))
             name, report = "bench", markdown(result)
     write_json(out / f"{name}.json", result)
     atomic_write(out / f"{name}.md", report)

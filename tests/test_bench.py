@@ -32,12 +32,13 @@ def quick_config(*overrides):
 def quick(tmp_path_factory):
     """The benchmark at its --quick size, 2 repeats; the runs' folders are kept to compare against."""
     runs_dir = tmp_path_factory.mktemp("bench-runs")
-    return bench.run_bench(quick_config(), bench.QUICK_STEPS, 2, bench.QUICK_UPDATES, runs_dir), runs_dir
+    return bench.run_bench(quick_config(), bench.QUICK_STEPS, 2, bench.QUICK_UPDATES, runs_dir,
+                           (bench.QUICK_INFERENCE_STATES, bench.QUICK_INFERENCE_ROUNDS)), runs_dir
 
 
 def test_every_method_is_timed_once_per_repeat_with_the_repeats_seed(quick):
     result, _ = quick
-    assert {"schema", "machine", "settings", "methods", "breakdown", "memory", "network"} <= set(result)
+    assert {"schema", "machine", "settings", "methods", "breakdown", "memory", "inference", "network"} <= set(result)
     assert list(result["methods"]) == list(bench.TIMED)  # the tables' order
     for row in result["methods"].values():
         assert [r["seed"] for r in row["runs"]] == [0, 1]
@@ -109,6 +110,18 @@ def test_network_section(quick):
     assert network["scale"]["16"]["cost_vs_base"]["median"] == 1.0
 
 
+def test_inference_times_every_methods_greedy_step_paired_by_round(quick):
+    result, _ = quick
+    inference = result["inference"]
+    assert list(inference["methods"]) == list(bench.TIMED)
+    assert inference["states"] == bench.QUICK_INFERENCE_STATES
+    dqn = inference["methods"]["dqn"]["rounds"]
+    for row in inference["methods"].values():
+        assert len(row["rounds"]) == bench.QUICK_INFERENCE_ROUNDS and min(row["rounds"]) > 0
+        ratios = [r / d for r, d in zip(row["rounds"], dqn, strict=True)]
+        assert row["ratio_to_dqn"]["median"] == pytest.approx(np.median(ratios), abs=1e-3)
+
+
 def test_lean_cnn_quarters_the_fc_inputs():
     net = bench.lean_cnn(16, 16)
     assert net.head[0].in_features == GridCNN(16, 16, 4).head[0].in_features // 4
@@ -118,7 +131,7 @@ def test_lean_cnn_quarters_the_fc_inputs():
 def test_markdown_has_every_section_in_one_unit(quick):
     result, _ = quick
     md = bench.markdown(result)
-    for heading in ("Table 4", "Table 5", "Table 6", "## The shared CNN's update"):
+    for heading in ("Table 4", "Table 5", "Table 6", "## Single-step inference", "## The shared CNN's update"):
         assert heading in md
     for label in bench.TIMED.values():
         assert f"| {label} |" in md

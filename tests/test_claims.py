@@ -172,9 +172,10 @@ def make_results(root: Path, cfg: dict, curriculum_done: bool = True, noise: flo
     return root
 
 
-def write_bench(root: Path, ars_over_dqn: float = 1.25) -> None:
+def write_bench(root: Path, ars_over_dqn: float = 1.25, greedy_step_over_dqn: float = 1.01) -> None:
     """A clars bench result (per-run wall times): three repeats, every method once per repeat, the
-    repeats on a machine whose speed varies a little; ARS-DQN's episodes as long as DQN's."""
+    repeats on a machine whose speed varies a little; ARS-DQN's episodes as long as DQN's. Its
+    greedy steps: ten rounds, CLARS-DQN's step ``greedy_step_over_dqn`` times every baseline's."""
     seconds = {"dqn": 5.0, "iddqn": 5.05, "eppe_dqn": 5.2, "count_dqn": 5.3, "ars_dqn": 5.0 * ars_over_dqn,
                "clars_dqn": 6.5}
     methods = {}
@@ -186,9 +187,12 @@ def write_bench(root: Path, ars_over_dqn: float = 1.25) -> None:
             runs.append({"method": method, "seed": seed, "episodes": 100, "env_steps": 2000,
                          "wall": {"ars": ars, "network": 0.05 * total, "other": 0.95 * total - ars, "total": total}})
         methods[method] = {"runs": runs}
+    loads = 1.0 + 0.02 * np.sin(np.arange(10))
+    greedy = {m: {"rounds": list(300.0 * loads * (greedy_step_over_dqn if m == "clars_dqn" else 1.0))}
+              for m in seconds}
     path = root / "benchmarks" / "bench.json"
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps({"schema": "clars-bench/2", "methods": methods}))
+    path.write_text(json.dumps({"schema": "clars-bench/3", "methods": methods, "inference": {"methods": greedy}}))
 
 
 def found(root: Path, cfg: dict) -> tuple[dict, dict]:
@@ -230,8 +234,11 @@ def test_claims_on_designed_results(synthetic):
     assert by_claim["T4-baselines"].verdict == R
     assert by_row["T5-ARS"].verdict == R and by_claim["T5-split"].verdict == INC  # two of its three rows untested
     assert by_row["T5-DQN"].verdict == NT and by_row["T5-other"].cause == "implementation-specific"
-    # never judged: a hypothesis, a machine-specific number, an unmeasured one
-    assert {by_claim[i].verdict for i in ("S4.1-wR", "T5-absolute", "S4.1-inference")} == {NT}
+    # CLARS-DQN's greedy step 1% above every baseline's, within the ±10% of "comparable"
+    assert by_claim["S4.1-inference"].verdict == R and len(by_claim["S4.1-inference"].rows) == 4
+    assert by_row["S4.1-inference-dqn"].estimate.mean == pytest.approx(1.0)
+    # never judged: a hypothesis, a machine-specific number
+    assert {by_claim[i].verdict for i in ("S4.1-wR", "T5-absolute")} == {NT}
     assert all(c.quote and c.rows for c in by_claim.values())
 
 
@@ -291,9 +298,10 @@ def test_cost_claims_without_a_controlled_benchmark_are_not_tested(tmp_path):
     (root / "benchmarks" / "bench.json").unlink()
     by_claim, by_row = found(root, cfg)
     assert by_claim["T4-time"].verdict == NT and "bench.json" in by_row["T4-time"].reason
-    write_bench(root, ars_over_dqn=1.9)  # a 90% overhead: outside [12.5%, 50%]
-    _, by_row = found(root, cfg)
-    assert by_row["T4-time"].verdict == NR
+    assert by_claim["S4.1-inference"].verdict == NT and "bench.json" in by_row["S4.1-inference-dqn"].reason
+    write_bench(root, ars_over_dqn=1.9, greedy_step_over_dqn=1.3)  # 90%: outside [12.5%, 50%]; 30%: not comparable
+    by_claim, by_row = found(root, cfg)
+    assert by_row["T4-time"].verdict == NR and by_claim["S4.1-inference"].verdict == NR
     bench = root / "benchmarks" / "bench.json"
     data = json.loads(bench.read_text())
     for run in data["methods"]["ars_dqn"]["runs"]:  # ARS-DQN's episodes twice as long: per episode +280%
@@ -311,7 +319,8 @@ def test_cost_claims_without_a_controlled_benchmark_are_not_tested(tmp_path):
     assert by_row["T4-baselines-iddqn"].reason == "readings disagree: reproduced vs not reproduced"
     bench.write_text(json.dumps({"schema": "clars-bench/1", "methods": {"dqn": {"runs": [{"seed": 0}]}}}))
     by_claim, _ = found(root, cfg)  # an older benchmark without per-run wall times
-    assert {by_claim[i].verdict for i in ("T4-time", "T4-baselines", "T5-split", "T5-absolute")} == {NT}
+    assert {by_claim[i].verdict for i in ("T4-time", "T4-baselines", "T5-split", "T5-absolute",
+                                          "S4.1-inference")} == {NT}
 
 
 def test_one_seed_is_always_inconclusive(tmp_path):
@@ -319,7 +328,7 @@ def test_one_seed_is_always_inconclusive(tmp_path):
     root = make_results(tmp_path / "r", cfg)
     built = claims.Claims(Results(root, cfg)).all()
     pipeline_rows = [r for r in claims.rows(built) if r.kind not in ("exact", NT)
-                     and not r.id.startswith(("T4", "T5"))]  # the benchmark has its own 3 repeats
+                     and not r.id.startswith(("T4", "T5", "S4.1-inference"))]  # the benchmark's own repeats
     assert {r.verdict for r in pipeline_rows} == {INC}
 
 

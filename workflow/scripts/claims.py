@@ -73,6 +73,7 @@ EQUIVALENCE_LEVEL = 0.90  # two one-sided tests at 5% each: the 90% interval ins
 SOLVED_SR = 0.5  # greedy success rate on the training map that counts as "converged" and as the efficiency target
 NEAR_OPTIMAL_SPL = 0.9  # "close to the global optimum": SPL 1 is every task solved along a shortest path
 MAGNITUDE_FACTOR = 2.0  # a magnitude claim holds within a factor of 2 of the paper's number
+COMPARABLE_PERCENT = 10.0  # "comparable" times: within ±10% of each other (the paper gives no margin)
 EXACT_TOLERANCE = 0.05  # a deterministic ratio within 5% of the paper's
 COVERAGE_SEEDS = (3, 5, 10)  # seed counts at which CLAIMS.md reports the intervals' measured coverage
 INF = math.inf
@@ -389,12 +390,16 @@ class Claims:
     def bench_path(self):  # written by `clars bench --out <results>/benchmarks`, not by the pipeline
         return self.res.root / "benchmarks" / "bench.json"
 
+    def bench(self) -> dict:
+        """bench.json's content, {} where there is none."""
+        if self._bench is None:
+            self._bench = json.loads(self.bench_path.read_text(encoding="utf-8")) if self.bench_path.exists() else {}
+        return self._bench
+
     def bench_runs(self, method: str) -> dict[int, dict] | None:
         """The repeats of ``clars bench`` for ``method``, by seed (every method ran once per repeat,
         side by side); None without a benchmark of per-run wall times in this folder."""
-        if self._bench is None:
-            self._bench = json.loads(self.bench_path.read_text(encoding="utf-8")) if self.bench_path.exists() else {}
-        runs = self._bench.get("methods", {}).get(method, {}).get("runs")
+        runs = self.bench().get("methods", {}).get(method, {}).get("runs")
         if not runs or not all({"wall", "env_steps", "episodes"} <= set(r) for r in runs):
             return None  # absent, or an older clars bench that kept no per-run wall times
         return {int(r["seed"]): r for r in runs}
@@ -646,7 +651,7 @@ class Claims:
                                    PAPER["improvement_unseen"])),
             Claim("S4.1-inference", part, "§4.1", "inference time comparable to the baselines",
                   "In addition, experimental results show that the single-step inference time of CLARS-DQN is "
-                  "comparable to that of the baseline models.", [self.inference()]),
+                  "comparable to that of the baseline models.", self.inference()),
             Claim("F2-shaping", part, "§4.1, Figure 2", "every reward-shaping baseline beats DQN",
                   "All reward shaping methods demonstrate performance improvements over vanilla DQN",
                   [self.row(f"F2-shaping-{m}", f"final return({LABELS[m]}) − final return(DQN)", "direction",
@@ -742,17 +747,24 @@ class Claims:
                          f"{band(paper['apl'])[1]:g}]", "band", [Reading("", "%", apl, paper["apl"])], gate,
                          band(paper["apl"]))]
 
-    def inference(self) -> Row:
-        """Not timed anywhere; what we can say is that every method acts with the same Q-network."""
-        seed = self.res.seeds[0]
-        q = {m: self.res.summary(run.id, seed)["parameter_bytes"]["q"] for m, run in self.main.items()}
-        ratio = q["clars_dqn"] / q["dqn"]
-        same = len(set(q.values())) == 1
-        return self.not_tested(
-            "S4.1-inference", "Q-network parameter bytes, CLARS-DQN / DQN", "not measured: neither the pipeline "
-            "nor clars bench times one greedy step; a greedy step runs the Q-network alone, and "
-            + ("every method's Q-network has the same size" if same else "the methods' Q-networks differ in size"),
-            [Reading("", "ratio", Estimate(ratio, ratio, ratio))])
+    def inference(self) -> list[Row]:
+        """CLARS-DQN's time per greedy step over each baseline's (clars bench's inference section:
+        every method's trained policy on the same states, paired by round)."""
+        timed = self.bench().get("inference", {}).get("methods", {})
+        rows = []
+        for m in BASELINES:
+            id_ = f"S4.1-inference-{m}"
+            statistic = (f"time per greedy step, CLARS-DQN / {LABELS[m]} − 1, %, band "
+                         f"[−{COMPARABLE_PERCENT:g}, {COMPARABLE_PERCENT:g}] (\"comparable\")")
+            if "clars_dqn" not in timed or m not in timed:
+                rows.append(self.not_tested(id_, statistic, self.no_bench("greedy-step times", instead="")))
+                continue
+            clars, other = (np.array(timed[k]["rounds"], np.float64) for k in ("clars_dqn", m))
+            est = estimate(stats.paired_ratio, clars, other, transform=lambda r: 100.0 * (r - 1.0))
+            n = len(clars)
+            rows.append(self.row(id_, statistic, "band", [Reading("", "%", est)], self.gates(seeds=list(range(n))),
+                                 (-COMPARABLE_PERCENT, COMPARABLE_PERCENT), n_seeds=n))
+        return rows
 
     # ---- §4.1: robustness to the weight w (Figure 3) ----
 
@@ -899,12 +911,13 @@ class Claims:
             reached[run] = [hit for _, hit in per_seed]
         return self.target_row("T4-offset", statistic, ars, dqn, seconds, reached, "s", self.gates())
 
-    def no_bench(self) -> str:
+    def no_bench(self, what: str = "per-run wall times",
+                 instead: str = "; the pipeline's own run times (Tables 4-5) come from jobs sharing the machine "
+                                "and are not judged") -> str:
         name = self.bench_path.relative_to(self.res.root).as_posix()
-        problem = ("has no per-run wall times of these methods (an older clars bench)" if self.bench_path.exists()
+        problem = (f"has no {what} of these methods (an older clars bench)" if self.bench_path.exists()
                    else "is missing (`clars bench --out <results>/benchmarks` writes it)")
-        return (f"no controlled benchmark: {name} {problem}; the pipeline's own run times (Tables 4-5) come from "
-                "jobs sharing the machine and are not judged")
+        return f"no controlled benchmark: {name} {problem}{instead}"
 
     def time_ratio_row(self, id_, other, statistic, kind, paper=None, bounds=(-INF, INF)) -> Row:
         """ARS-DQN's training time over ``other``'s, per env step and per episode, paired by repeat."""
