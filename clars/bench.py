@@ -12,7 +12,7 @@ and over a run, and the step is the fair unit. The sections of bench.json and be
 * ``breakdown``: ARS-DQN's time by the loop's timers, ARS / Q-network / other (Table 5).
 * ``memory``: parameters and MiB of each network a method trains (Table 6).
 * ``inference``: seconds per greedy step of each method's trained policy, one state at a time
-  (the paper's section 4.1, "single-step inference time"), the methods in turn over many rounds.
+  (the paper's section 4.1, "single-step inference time"), every state timed for every method.
 * ``network``: Q updates per second of the shared CNN in fp32, bf16 autocast, channels-last and
   a leaner CNN, and at grid sizes 12, 16 and 32. These call the real `QLearner.update` on
   pre-built batches, because the variants are no options of the training loop: on identical
@@ -57,9 +57,9 @@ DEFAULT_OUT = "bench-out"
 DEFAULT_STEPS, DEFAULT_REPEATS, DEFAULT_UPDATES = 10_000, 3, 200
 # --quick: a tiny configuration, to check the benchmark itself within seconds.
 QUICK_STEPS, QUICK_REPEATS, QUICK_UPDATES = 96, 1, 4
-# Greedy steps timed per method and round, and rounds (every method once per round, in turn):
-# one step is ~0.3 ms, so the section takes seconds, and its ratios pair many rounds.
-INFERENCE_STATES, INFERENCE_ROUNDS = 1000, 10
+# Greedy steps timed per method and round, and rounds: one step is ~0.5 ms, so the section takes
+# ~20 s, and its ratios pair many rounds.
+INFERENCE_STATES, INFERENCE_ROUNDS = 200, 30
 QUICK_INFERENCE_STATES, QUICK_INFERENCE_ROUNDS = 20, 2
 QUICK_OVERRIDES = {"n_envs": 4, "batch_size": 8, "buffer_size": 2000, "learning_starts": 16, "train_frequency": 4,
                    "final_eval_tasks": 4, "eval_tasks": 4, "curriculum_eval_tasks": 4, "eval_every": 32}
@@ -270,39 +270,44 @@ def network_section(cfg: dict, updates: int, repeats: int) -> dict:
 # Single-step inference: the greedy step of a trained policy
 
 
-def greedy_step_seconds(q_net, obstacles, states) -> float:
-    """Seconds per greedy step, one state at a time as an agent acts: its label matrix, the
-    Q-network's forward pass and the argmax."""
-    map_id = torch.zeros(1, dtype=torch.long, device=obstacles.device)
-    with torch.inference_mode():
-        int(q_net(build_labels(obstacles, map_id, *states[0])).argmax())  # first call allocates
-        t0 = time.perf_counter()
-        for agent, goal in states:
-            int(q_net(build_labels(obstacles, map_id, agent, goal)).argmax())  # int(): the action reaches the host
-        return (time.perf_counter() - t0) / len(states)
+def greedy_step(q_net, obstacles, map_id, agent, goal) -> int:
+    """One greedy step as an agent acts: the state's label matrix, the Q-network's forward pass,
+    the argmax, and the action back on the host."""
+    return int(q_net(build_labels(obstacles, map_id, agent, goal)).argmax())
 
 
 def inference_section(cfg: dict, runs_dir: Path, n_states: int, rounds: int) -> dict:
     """Seconds per greedy step of each timed method's policy (its seed-0 run of this benchmark), on
-    the same ``n_states`` random states of the training map; every method once per round, in turn,
-    and the ratio to DQN paired by round. Every method acts with its Q-network alone: ARS, PER and
-    the curriculum shape training only."""
+    ``n_states`` random states of the training map per round. Every state is timed for every method
+    in turn, the first method rotating, so a slow moment of a shared machine hits all alike; a
+    round's figure is the median over its states (an interrupt does not move it), and the ratio to
+    DQN pairs the rounds. Every method acts with its Q-network alone: ARS, PER and the curriculum
+    shape training only."""
     device = training_device(cfg)
     blocked = layouts.LAYOUTS[cfg["train_map"]](cfg["grid_size"])
     obstacles = torch.from_numpy(blocked.astype(np.int8)[None]).to(device)
-    agents, goals = TaskSampler(blocked).sample(np.random.default_rng(0), n_states)
-    states = [(torch.from_numpy(a[None]).to(device), torch.from_numpy(g[None]).to(device))
-              for a, g in zip(agents, goals, strict=True)]
+    map_id = torch.zeros(1, dtype=torch.long, device=device)
+    sampler, rng = TaskSampler(blocked), np.random.default_rng(0)
     policies = {m: load_policy(runs_dir / f"{m}-s0")[0].to(device) for m in TIMED}
-    seconds = {m: [] for m in TIMED}
-    for _ in range(rounds):
-        for method, q_net in policies.items():
-            seconds[method].append(greedy_step_seconds(q_net, obstacles, states))
-    micro = {m: [1e6 * s for s in values] for m, values in seconds.items()}
+    methods = list(policies)
+    seconds = {m: [] for m in methods}
+    with torch.inference_mode():
+        for _ in range(rounds):
+            agents, goals = sampler.sample(rng, n_states)
+            steps = {m: [] for m in methods}
+            for i, (agent, goal) in enumerate(zip(agents, goals, strict=True)):
+                agent, goal = torch.from_numpy(agent[None]).to(device), torch.from_numpy(goal[None]).to(device)
+                for m in methods[i % len(methods):] + methods[:i % len(methods)]:
+                    t0 = time.perf_counter()
+                    greedy_step(policies[m], obstacles, map_id, agent, goal)
+                    steps[m].append(time.perf_counter() - t0)
+            for m in methods:
+                seconds[m].append(statistics.median(steps[m]))
+    micro = {m: [1e6 * x for x in values] for m, values in seconds.items()}
     return {"map": cfg["train_map"], "states": n_states, "rounds": rounds, "device": str(device),
             "methods": {m: {"label": TIMED[m], "microseconds_per_step": spread(micro[m]),
                             "ratio_to_dqn": spread(a / b for a, b in zip(micro[m], micro["dqn"], strict=True)),
-                            "rounds": [round(x, 3) for x in micro[m]]} for m in TIMED}}
+                            "rounds": [round(x, 3) for x in micro[m]]} for m in methods}}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -507,9 +512,10 @@ def markdown(result: dict) -> str:
         "## Single-step inference (paper section 4.1)",
         "",
         f"One greedy step of each method's trained policy (its seed-0 run above), one state at a time: the state's "
-        f"label matrix, the Q-network and the argmax, on {g['device']}. The same {g['states']} random states of "
-        f"{g['map']} for every method, {g['rounds']} rounds, the methods in turn; ratios pair the rounds. Every "
-        "method acts with its Q-network alone (ARS, PER and the curriculum shape training only).",
+        f"label matrix, the Q-network and the argmax, on {g['device']}. {g['rounds']} rounds of {g['states']} random "
+        f"states of {g['map']}, each state timed for every method in turn; per round the median over its states, "
+        "then median (min–max) over the rounds; ratios pair the rounds. Every method acts with its Q-network alone "
+        "(ARS, PER and the curriculum shape training only).",
         "",
         "| Method | µs / greedy step | ratio to DQN |",
         "| --- | --- | --- |",
