@@ -5,6 +5,6 @@ import gymnasium
 
 __version__ = "0.1.0"
 
-# Registered here, not in clars.env, so `import clars` is enough for gymnasium.make.
+# Registered here, not in clars.envs.gridpath, so `import clars` is enough for gymnasium.make.
 if "clars/GridPath-v0" not in gymnasium.registry:
-    gymnasium.register(id="clars/GridPath-v0", entry_point="clars.env:GridPathEnv")
+    gymnasium.register(id="clars/GridPath-v0", entry_point="clars.envs.gridpath:GridPathEnv")

@@ -14,7 +14,7 @@ torch.set_num_threads(1)
 def run(tmp_path_factory):
     """A tiny finished DQN run (a few seconds): real summary.json and model.safetensors. Tests copy
     it before changing anything in it."""
-    from clars.dqn import train
+    from clars.algos.dqn import train
 
     cfg = load_config(overrides=["total_steps=64", "n_envs=4", "learning_starts=16", "batch_size=8",
                                  "train_frequency=4", "final_eval_tasks=10", "eval_tasks=10", "checkpoint_every=32"])

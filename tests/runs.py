@@ -5,8 +5,8 @@ import json
 
 import pytest
 
-from clars.common import RunDir
 from clars.io import metrics_lines
+from clars.training.rundir import RunDir
 
 
 def metrics_without_wall(run):
@@ -26,6 +26,6 @@ def killed_after_first_checkpoint(train, cfg, out, monkeypatch, seed: int = 0):
         raise Interrupt
 
     with monkeypatch.context() as patch:
-        patch.setattr("clars.common.RunDir.save_checkpoint", save_then_die)
+        patch.setattr("clars.training.rundir.RunDir.save_checkpoint", save_then_die)
         with pytest.raises(Interrupt):
             train(cfg, seed, out)

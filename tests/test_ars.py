@@ -9,15 +9,16 @@ import numpy as np
 import pytest
 import torch
 
-from clars import clars_dqn, dqn
-from clars.clars_dqn import ARS, Switches, meta_gradient_loss
-from clars.common import Episode, cpu_model
+from clars.algos import clars_dqn, dqn
+from clars.algos.clars_dqn import ARS, Switches, meta_gradient_loss
 from clars.config import load_config
-from clars.evaluate import load_intrinsic
 from clars.io import metrics_lines
-from clars.learner import Clock
-from clars.nets import GridCNN
-from clars.rewards import OracleReward, QFeatureReward, spread
+from clars.tools.evaluate import load_intrinsic
+from clars.training.collect import Episode
+from clars.training.learner import Clock
+from clars.training.nets import GridCNN
+from clars.training.rewards import OracleReward, QFeatureReward, spread
+from clars.training.timing import cpu_model
 
 REPO = Path(__file__).resolve().parents[1]
 TINY = ["total_steps=400", "n_envs=4", "learning_starts=16", "batch_size=8", "train_frequency=4",

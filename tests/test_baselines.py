@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 import torch
 
-from clars import count_dqn, dqn, eppe_dqn, iddqn
-from clars.common import Episode, to_numpy, to_tensors
+from clars.algos import count_dqn, dqn, eppe_dqn, iddqn
 from clars.config import load_config
-from clars.env import Rewards, _transition
+from clars.envs.gridpath import Rewards, _transition
+from clars.envs.mapfile import load_map
 from clars.io import METRICS, metrics_lines
-from clars.mapfile import load_map
+from clars.training.collect import Episode
+from clars.training.rundir import to_numpy, to_tensors
 
 WALLED = np.zeros((4, 4), bool)
 WALLED[1, 2] = True  # one obstacle between the agent's row and the goal

@@ -13,13 +13,13 @@ import numpy as np
 import pytest
 import torch
 
-from clars import bench
 from clars.config import REPO_ROOT, load_config
-from clars.env import OneHotPlanes
+from clars.envs.gridpath import OneHotPlanes
+from clars.envs.mapfile import load_map, map_path, read_tasks, tasks_path
 from clars.errors import ClarsError
-from clars.evaluate import run_greedy
-from clars.mapfile import load_map, map_path, read_tasks, tasks_path
-from clars.nets import GridCNN, labels_on_map
+from clars.tools import bench
+from clars.training.greedy import run_greedy
+from clars.training.nets import GridCNN, labels_on_map
 
 PINNED = [REPO_ROOT / "results" / "benchmarks" / name for name in ("bench.json", "bench.md", "peer.json", "peer.md")]
 
@@ -159,7 +159,7 @@ def test_a_bare_clars_bench_writes_under_the_current_folder(quick, tmp_path, mon
 @pytest.fixture(scope="module")
 def peer():
     pytest.importorskip("stable_baselines3")
-    from clars import peer
+    from clars.tools import peer
 
     return peer
 

@@ -5,8 +5,8 @@ import argparse
 import pytest
 
 import clars
-from clars.cli import main, parser
 from clars.config import load_config
+from clars.tools.cli import main, parser
 
 TINY = ["--set", "total_steps=12", "--set", "n_envs=2", "--set", "final_eval_tasks=4"]
 

@@ -12,9 +12,9 @@ from pathlib import Path
 
 import pytest
 
-from clars.cli import main
-from clars.common import RunDir
 from clars.io import METRICS, METRICS_PARTIAL, metrics_lines, write_metrics
+from clars.tools.cli import main
+from clars.training.rundir import RunDir
 
 REPO = Path(__file__).resolve().parents[1]
 README = REPO / "README.md"
@@ -58,7 +58,7 @@ def test_the_wrapper_is_what_the_readme_says():
     import numpy as np
 
     import clars  # noqa: F401 - registers clars/GridPath-v0
-    from clars.env import AGENT, GOAL, OBSTACLE, OneHotPlanes
+    from clars.envs.gridpath import AGENT, GOAL, OBSTACLE, OneHotPlanes
 
     env = OneHotPlanes(gym.make("clars/GridPath-v0", map="fishbone"))
     planes, _ = env.reset(seed=0)

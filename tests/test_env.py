@@ -10,10 +10,10 @@ import torch
 from gymnasium.utils.env_checker import check_env
 
 import clars  # noqa: F401 - registers clars/GridPath-v0
-from clars.env import AGENT, GOAL, OBSTACLE, GridPathEnv, Rewards, TaskError, TaskSampler, VecGridPath
-from clars.layouts import DEFAULT_SIZE, LAYOUTS
-from clars.mapfile import MAPS_DIR, load_map
-from clars.nets import build_labels, labels_on_map
+from clars.envs.gridpath import AGENT, GOAL, OBSTACLE, GridPathEnv, Rewards, TaskError, TaskSampler, VecGridPath
+from clars.envs.layouts import DEFAULT_SIZE, LAYOUTS
+from clars.envs.mapfile import MAPS_DIR, load_map
+from clars.training.nets import build_labels, labels_on_map
 
 
 @pytest.mark.parametrize("layout", list(LAYOUTS))

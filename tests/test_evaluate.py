@@ -1,4 +1,4 @@
-"""Tests of clars.evaluate: loading a run folder, the evaluation JSON, and ``clars evaluate``."""
+"""Tests of clars.tools.evaluate: loading a run folder, the evaluation JSON, and ``clars evaluate``."""
 
 import json
 import shutil
@@ -8,13 +8,13 @@ import pytest
 import torch
 from safetensors.torch import save_file
 
-from clars.cli import main
+from clars.envs.layouts import DEFAULT_SIZE
+from clars.envs.mapfile import MAPS_DIR, load_map, read_tasks, tasks_path, write_map, write_tasks
+from clars.envs.oracle import shortest_path_length
 from clars.errors import ClarsError
-from clars.evaluate import evaluate, load_intrinsic, load_policy
-from clars.layouts import DEFAULT_SIZE
-from clars.mapfile import MAPS_DIR, load_map, read_tasks, tasks_path, write_map, write_tasks
-from clars.nets import GridCNN
-from clars.oracle import shortest_path_length
+from clars.tools.cli import main
+from clars.tools.evaluate import evaluate, load_intrinsic, load_policy
+from clars.training.nets import GridCNN
 
 RESULT_KEYS = {"success_rate", "average_path_length", "spl", "n_tasks", "map", "checkpoint", "max_steps", "tasks"}
 TASK_KEYS = {"start", "goal", "optimal_length", "success", "length", "collided"}

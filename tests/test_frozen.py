@@ -23,9 +23,10 @@ sys.path.insert(0, str(REPO / "workflow" / "scripts"))
 import pipeline  # noqa: E402
 from staged import wave_config  # noqa: E402  (the config the staged run trains with)
 
-from clars.common import MODEL, cpu_model  # noqa: E402
+from clars.algos import PIPELINE_KEYS  # noqa: E402
 from clars.io import metrics_lines  # noqa: E402
-from clars.methods import PIPELINE_KEYS  # noqa: E402
+from clars.training.rundir import MODEL  # noqa: E402
+from clars.training.timing import cpu_model  # noqa: E402
 
 FINGERPRINTS = Path(__file__).with_name("frozen.json")
 # Small enough for seconds, with every part at work: ε reaches its floor at 200 steps (ARS's late
@@ -45,7 +46,7 @@ def this_cpu() -> str:
 
 def fingerprint(run: pipeline.Run, out: Path) -> dict:
     """sha256 of the short run's metrics (less wall times) and of its model file."""
-    from clars.cli import main
+    from clars.tools.cli import main
 
     config = {k: v for k, v in wave_config().items() if k not in PIPELINE_KEYS}
     config_file = out.with_suffix(".yaml")

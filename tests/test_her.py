@@ -1,4 +1,4 @@
-"""DQN with hindsight experience replay (clars.her_dqn): relabelled transitions checked against the
+"""DQN with hindsight experience replay (clars.algos.her_dqn): relabelled transitions checked against the
 environment itself, the goals HER draws, learning against DQN on a small room, resume, and the CLI."""
 
 import json
@@ -9,14 +9,16 @@ import pytest
 import torch
 from runs import killed_after_first_checkpoint, metrics_without_wall
 
-from clars import dqn, her_dqn
-from clars.cli import main
-from clars.common import SUMMARY, Collector, Stage, Timers, rewards_of
+from clars.algos import METHODS, OWN_KEYS, REFERENCE_METHODS, dqn, her_dqn
 from clars.config import load_config
-from clars.env import AGENT
-from clars.layouts import make_tasks
-from clars.mapfile import write_map, write_tasks
-from clars.methods import METHODS, OWN_KEYS, REFERENCE_METHODS
+from clars.envs.gridpath import AGENT
+from clars.envs.layouts import make_tasks
+from clars.envs.mapfile import write_map, write_tasks
+from clars.tools.cli import main
+from clars.training.collect import Collector
+from clars.training.rundir import SUMMARY
+from clars.training.setup import Stage, rewards_of
+from clars.training.timing import Timers
 
 RACKS = np.zeros((5, 5), bool)
 RACKS[1, 1:4] = RACKS[3, 1:4] = True  # two rack rows: collisions with racks and with the map's edge

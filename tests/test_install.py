@@ -45,7 +45,7 @@ def installed_copy(tmp_path: Path) -> Path:
 
 def test_an_installed_copy_finds_the_layouts_by_name(tmp_path):
     site = installed_copy(tmp_path)
-    code = ("from clars import mapfile; from clars.cli import main; "
+    code = ("from clars.envs import mapfile; from clars.tools.cli import main; "
             "print(mapfile.MAPS_DIR); print(mapfile.load_map('leaf')[1].shape); "
             "main(['check-map', str(mapfile.map_path('leaf'))])")
     # PYTHONPATH comes before the editable install's finder, so the copy is the clars imported.

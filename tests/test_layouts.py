@@ -5,7 +5,7 @@ import argparse
 import numpy as np
 import pytest
 
-from clars import layouts, mapfile, oracle
+from clars.envs import layouts, mapfile, oracle
 
 SIZES = (11, 12, 16, 20, 21, 32)
 

@@ -7,10 +7,10 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from clars import layouts, mapfile, oracle
+from clars.envs import layouts, mapfile, oracle
+from clars.envs.layouts import DEFAULT_SIZE
+from clars.envs.mapfile import MapError
 from clars.errors import ClarsError
-from clars.layouts import DEFAULT_SIZE
-from clars.mapfile import MapError
 
 LAYOUT_MAPS = {name: make(layouts.DEFAULT_SIZE) for name, make in layouts.LAYOUTS.items()}
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from clars import oracle
+from clars.envs import oracle
 
 MOVES = ((-1, 0), (1, 0), (0, -1), (0, 1))
 

@@ -1,4 +1,4 @@
-"""Tests of clars.record: the content of a rollout recording (read back with rerun's RrdReader, never
+"""Tests of clars.tools.record: the content of a rollout recording (read back with rerun's RrdReader, never
 compared by hash: rerun files differ byte-wise between runs), and ``clars record`` / ``clars replay``."""
 
 import shutil
@@ -10,14 +10,14 @@ import torch
 from rerun.chunk import RrdReader
 from safetensors.torch import save_file
 
-import clars.record
-from clars.cli import main
-from clars.env import ACTION_NAMES, label_matrix
-from clars.evaluate import load_policy
-from clars.layouts import DEFAULT_SIZE
-from clars.mapfile import MAPS_DIR, load_map, read_tasks, write_map
-from clars.nets import GridCNN
-from clars.record import record
+import clars.tools.record
+from clars.envs.gridpath import ACTION_NAMES, label_matrix
+from clars.envs.layouts import DEFAULT_SIZE
+from clars.envs.mapfile import MAPS_DIR, load_map, read_tasks, write_map
+from clars.tools.cli import main
+from clars.tools.evaluate import load_policy
+from clars.tools.record import record
+from clars.training.nets import GridCNN
 
 WORLD = ("world/map", "world/start", "world/goal", "world/agent", "world/path", "world/action")
 
@@ -138,10 +138,10 @@ def test_replay(run, tmp_path, capsys, monkeypatch):
         assert exit_info.value.code == 2 and err.count("\n") == 1 and needle in err, err
 
     calls = []
-    monkeypatch.setattr(clars.record.subprocess, "call", lambda cmd: calls.append(cmd) or 0)
-    monkeypatch.setattr(clars.record, "has_display", lambda: False)
+    monkeypatch.setattr(clars.tools.record.subprocess, "call", lambda cmd: calls.append(cmd) or 0)
+    monkeypatch.setattr(clars.tools.record, "has_display", lambda: False)
     main(["replay", str(good)])
     assert "rerun --web-viewer" in capsys.readouterr().out and not calls  # headless: says how, spawns nothing
-    monkeypatch.setattr(clars.record, "has_display", lambda: True)
+    monkeypatch.setattr(clars.tools.record, "has_display", lambda: True)
     main(["replay", str(good)])
     assert len(calls) == 1 and calls[0][-1] == str(good) and "rerun" in " ".join(calls[0])

@@ -1,11 +1,11 @@
-"""Tests of clars.replay: ring buffer bookkeeping, the sum tree, PER sampling and weights, checkpoints."""
+"""Tests of clars.training.replay: ring buffer bookkeeping, the sum tree, PER sampling and weights, checkpoints."""
 
 import io
 
 import numpy as np
 import pytest
 
-from clars.replay import CORE_FIELDS, PrioritizedReplayBuffer, ReplayBuffer, SumTree
+from clars.training.replay import CORE_FIELDS, PrioritizedReplayBuffer, ReplayBuffer, SumTree
 
 EXTRA = ("r_in", "r_ex")
 
@@ -267,7 +267,7 @@ def test_state_dict_round_trip_gives_identical_future_samples():
     buf = _used_buffer()
     d = buf.state_dict()
     for key, value in d.items():  # flat, and only types a weights_only checkpoint can hold
-        assert isinstance(value, int | float) or (isinstance(value, np.ndarray) and value.dtype != object), key
+        assert isinstance(value, int | float | str) or (isinstance(value, np.ndarray) and value.dtype != object), key
     restored = PrioritizedReplayBuffer(30, np.random.default_rng(999), alpha=0.6, eps=1e-3, extra_fields=EXTRA)
     restored.load_state_dict(d)
     _assert_same_future(buf, restored)

@@ -3,7 +3,6 @@ learning on a small map, determinism, resume, the ablation switches and failure 
 
 import functools
 import gzip
-import importlib
 import json
 
 import numpy as np
@@ -12,18 +11,21 @@ import safetensors.torch
 import torch
 from runs import Interrupt, killed_after_first_checkpoint, metrics_without_wall
 
-from clars import clars_dqn, dqn, learner
-from clars.clars_dqn import ARS, Switches, behaviour_centred, critic_loss, meta_gradient_loss
-from clars.common import SUMMARY, Episode, RunDir, Stage, TrainingError, safetensors_bytes
+from clars import algos
+from clars.algos import CLARS_PARTS, METHODS, OWN_KEYS, PIPELINE_KEYS, REFERENCE_METHODS, clars_dqn, dqn, keys_not_read
+from clars.algos.clars_dqn import ARS, Switches, behaviour_centred, critic_loss, meta_gradient_loss
 from clars.config import load_config
-from clars.curriculum import Curriculum
+from clars.envs.layouts import make_tasks
+from clars.envs.mapfile import write_map, write_tasks
 from clars.io import METRICS, METRICS_PARTIAL, gzip_bytes, metrics_lines
-from clars.layouts import make_tasks
-from clars.learner import Clock, n_step_returns
-from clars.mapfile import write_map, write_tasks
-from clars.methods import CLARS_PARTS, METHODS, OWN_KEYS, PIPELINE_KEYS, REFERENCE_METHODS, keys_not_read
-from clars.nets import GridCNN
-from clars.rewards import cnn_reward
+from clars.training import learner
+from clars.training.collect import Episode
+from clars.training.curriculum import Curriculum
+from clars.training.learner import Clock, QLearner, n_step_returns
+from clars.training.nets import GridCNN
+from clars.training.rewards import cnn_reward
+from clars.training.rundir import SUMMARY, RunDir, TrainingError, safetensors_bytes
+from clars.training.setup import Stage
 
 TINY = ["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8", "train_frequency=4",
         "final_eval_tasks=10", "eval_tasks=10", "eval_every=40", "checkpoint_every=32", "curriculum_eval_every=24",
@@ -87,6 +89,20 @@ def test_meta_gradient_equals_the_closed_form_of_equation_13():
             expected[i, b] = pi[i, a] * advantage[i] * ((b == a) - pi[i, b]) / 3
     np.testing.assert_allclose(r_eta.values.grad.numpy(), -expected, rtol=1e-5, atol=1e-7)
     np.testing.assert_allclose(r_eta.values.grad.sum(1).numpy(), 0, atol=1e-7)  # zero-sum over actions
+
+
+def test_the_td_loss_and_r_etas_initialisation_are_config_options():
+    """The learning study's candidates are keys, not patches of the code: td_loss is loss (15)'s
+    penalty on a TD error, ars_reward_init how r_η's output layer starts."""
+    td = torch.tensor([0.5, -2.0])
+    assert QLearner(load_config(), "cpu").penalty(td).tolist() == [0.25, 4.0]
+    huber = QLearner(load_config(overrides=["td_loss=huber"]), "cpu")
+    assert huber.penalty(td).tolist() == [0.125, 1.5]  # ½x² inside ±1, |x| − ½ outside
+    for init in ("zero", "default"):
+        cfg = load_config(overrides=["ars_reward=network", f"ars_reward_init={init}"])
+        r_eta = ARS(cfg, "cpu", GridCNN(16, 16, 4), Clock(cfg)).r_eta
+        output = r_eta.head[-1].weight
+        assert (output.abs().min() > 0) if init == "default" else not output.any()
 
 
 def test_a_higher_advantage_raises_that_actions_intrinsic_reward():
@@ -234,12 +250,12 @@ def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path
         if len(saved) == 2:
             raise Interrupt  # killed right after the second checkpoint, with metrics written past it
 
-    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", save_then_die)
+    monkeypatch.setattr("clars.training.rundir.RunDir.save_checkpoint", save_then_die)
     with pytest.raises(Interrupt):
         train(cfg, 1, tmp_path / "cut")
     assert not (tmp_path / "cut" / SUMMARY).exists() and not (tmp_path / "cut" / METRICS).exists()
     (tmp_path / "cut" / METRICS_PARTIAL).unlink()  # the checkpoint alone is enough to resume
-    monkeypatch.setattr("clars.common.RunDir.save_checkpoint", original)
+    monkeypatch.setattr("clars.training.rundir.RunDir.save_checkpoint", original)
     resumed = train(cfg, 1, tmp_path / "cut", resume=True)
 
     assert metrics_without_wall(tmp_path / "cut") == metrics_without_wall(tmp_path / "whole")
@@ -253,7 +269,7 @@ def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path
 OTHER_VALUES = {"iddqn_weight": 0.4, "eppe_weight": 0.3, "eppe_adapt_every": 3, "eppe_adapt_rate": 0.2,
                 "count_beta": 0.2, "ars_weight": 0.5, "ars_learning_rate": 0.01, "critic_learning_rate": 0.01,
                 "ars_update_every": 1, "ars_window": 32, "tau_min": 0.3, "ars_reward": "oracle",
-                "ars_after_exploration": True, "per_alpha": 0.9, "per_beta_start": 0.1,
+                "ars_reward_init": "default", "ars_after_exploration": True, "per_alpha": 0.9, "per_beta_start": 0.1,
                 "per_eps": 0.1, "curriculum_stages": ["blank", "fishbone"], "curriculum_eval_every": 8,
                 "curriculum_eval_tasks": 3, "curriculum_threshold": 0.0, "curriculum_restart_exploration": True,
                 "her_strategy": "episode", "her_k": 2, "her_reward": "reward_only", "her_collisions": "relabel",
@@ -270,8 +286,8 @@ def test_other_value_table_covers_every_key_a_run_may_not_read():
                                              *(("clars_dqn", (p,)) for p in CLARS_PARTS)])
 def test_a_run_reads_none_of_the_keys_it_is_said_not_to(tmp_path, method, off):
     """What lets the pipeline keep a run when only a workflow key, a key of another method or of a
-    switched-off part changes (clars.methods.keys_not_read)."""
-    train = importlib.import_module(f"clars.{method}").train
+    switched-off part changes (clars.algos.keys_not_read)."""
+    train = algos.module(method).train
     if off:
         switches = Switches(**{part: False for part in off})
         train = functools.partial(train, switches=switches)
@@ -302,7 +318,7 @@ def test_every_switch_trains(tmp_path, switches):
 
 
 def test_a_nan_loss_stops_the_run_naming_the_episode(tmp_path, monkeypatch):
-    def nan_loss(q_net, target_net, batch, double, weights=None):
+    def nan_loss(q_net, target_net, batch, double, weights=None, penalty=None):
         q = q_net(batch["obs"]).sum() * float("nan")
         return q, torch.zeros(len(batch["action"]))
 

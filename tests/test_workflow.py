@@ -339,7 +339,7 @@ def test_verify_passes_then_finds_a_changed_table_and_a_foreign_run(tmp_path):
     summary = root / "runs" / "dqn" / "seed1" / "summary.json"
     data = json.loads(summary.read_text())
     data["config"]["total_steps"] = 7
-    data["config"]["ars_learning_rate"] = 0.5  # a key DQN never reads (clars.methods.OWN_KEYS)
+    data["config"]["ars_learning_rate"] = 0.5  # a key DQN never reads (clars.algos.OWN_KEYS)
     summary.write_text(json.dumps(data))
     clars_summary = root / "runs" / "clars_dqn" / "seed0" / "summary.json"
     data = json.loads(clars_summary.read_text())
@@ -349,6 +349,17 @@ def test_verify_passes_then_finds_a_changed_table_and_a_foreign_run(tmp_path):
     assert any("table2_training.md: differs" in p for p in problems)
     assert any("dqn/seed1/summary.json: trained with total_steps = 7" in p and "more keys" not in p for p in problems)
     assert any("clars_dqn/seed0/summary.json: trained with ars_learning_rate = 0.5" in p for p in problems)
+
+
+def test_the_readmes_generated_blocks_are_those_of_the_pinned_results(tmp_path):
+    """The README's numbers that come from results/ (verdict count, Tables 2-3, the configurations'
+    table, the benchmark's sentence) are the generated ones; and a changed one is found."""
+    readme = tmp_path / "README.md"
+    readme.write_text((REPO / "README.md").read_text(encoding="utf-8"), encoding="utf-8")
+    assert verify.readme_problems(readme, REPO / "results", fix=False) == []
+    readme.write_text(readme.read_text(encoding="utf-8").replace("µs for DQN", "µs for IDDQN"), encoding="utf-8")
+    assert verify.readme_problems(readme, REPO / "results", fix=False) == [
+        f"{readme}: its bench block differs from {REPO / 'results'}; run verify.py with --fix-readme"]
 
 
 # ---- figures (the curves need only metrics and summaries) ------------------------------------------
@@ -794,11 +805,11 @@ def test_shaping_at_the_end_reads_a_per_action_preference_from_the_model(tmp_pat
     import learning_study
     from safetensors import safe_open
 
-    from clars import clars_dqn
-    from clars.common import safetensors_bytes
+    from clars.algos import clars_dqn
     from clars.config import load_config
-    from clars.env import TaskSampler
-    from clars.mapfile import load_map
+    from clars.envs.gridpath import TaskSampler
+    from clars.envs.mapfile import load_map
+    from clars.training.rundir import safetensors_bytes
 
     cfg = load_config(overrides=["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8",
                                  "final_eval_tasks=10", "eval_tasks=10", "checkpoint_every=1000", "train_map=blank"])
@@ -836,22 +847,6 @@ def test_shortest_path_moves_are_the_moves_that_shorten_the_way_round_a_wall():
     assert moves.tolist() == [[False, False, True, True],  # (2, 1): up is the wall, both sides are as short
                               [False, False, False, True],  # (0, 0): right onto the goal
                               [True, False, False, False]]  # (1, 0): up, then right
-
-
-def test_the_studys_variants_patch_the_function_they_name(monkeypatch):
-    import learning_study
-
-    import clars.learner
-    import clars.rewards
-
-    monkeypatch.setattr(clars.learner, "td_penalty", clars.learner.td_penalty)  # undone after the test
-    monkeypatch.setattr(clars.rewards, "cnn_reward", clars.rewards.cnn_reward)
-    assert clars.learner.td_penalty(torch.tensor([0.5, -2.0])).tolist() == [0.25, 4.0]
-    assert not clars.rewards.intrinsic_reward("network", 16, None).head[-1].weight.any()
-    learning_study.VARIANTS["huber"]()
-    learning_study.VARIANTS["eta_default_init"]()
-    assert clars.learner.td_penalty(torch.tensor([0.5, -2.0])).tolist() == [0.125, 1.5]  # ½x² inside ±1, |x| − ½ out
-    assert clars.rewards.intrinsic_reward("network", 16, None).head[-1].weight.abs().min() > 0
 
 
 @pytest.mark.slow

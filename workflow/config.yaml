@@ -19,7 +19,7 @@ gamma: 0.95                # ours: at 0.99 the action gaps (≈1−γ²) drown i
 learning_rate: 0.0005      # ours: Adam step size of the Q-network, fast enough for the short default budget
 batch_size: 64             # ref: CleanRL dqn.py uses 128; ours 64: a 128 batch cost 1.65x per update for no faster learning per update (learning.md)
 buffer_size: 50000         # ours: the last quarter of a run
-# The clock is the environment step (clars/learner.py says why); Algorithm 1's N_π and N_Q become
+# The clock is the environment step (clars/training/learner.py says why); Algorithm 1's N_π and N_Q become
 # one gradient step per train_frequency environment steps (results/benchmarks/learning.md).
 learning_starts: 1000      # ours: environment steps before the first gradient step
 train_frequency: 4         # ours: environment steps per gradient step (N_π, N_Q of Algorithm 1 as a replay ratio); 4 reached greedy SR 0.9 in fewer updates than 2, and updates are what costs (learning.md item 4)
@@ -30,6 +30,7 @@ epsilon_start: 1.0         # ref: CleanRL dqn.py
 epsilon_end: 0.05          # ref: CleanRL dqn.py
 exploration_fraction: 0.2  # ref: CleanRL's exploration_fraction (0.5 in dqn.py, 0.1 in dqn_atari.py); ours 0.2: ε reaches 0.05 at 40000 steps
 max_grad_norm: 10.0        # ours: gradient clipping keeps early updates on ±1 rewards stable
+td_loss: squared           # paper eq. (15): the squared TD error. ref: SB3's DQN takes huber (smooth L1, δ = 1), the learning study's peer-gap candidate (learning.md)
 device: cpu                # ours: cpu, cuda or auto; `clars train --device` sets it (the paper profile sets auto)
 checkpoint_every: 20000    # ours: environment steps between resumable checkpoints (a killed job loses ~2 minutes)
 final_eval_tasks: 300      # ours: the fixed training-map task set size at the end of a run (maps/<map>.tasks.csv)
@@ -37,7 +38,7 @@ eval_every: 4000           # ours: environment steps between greedy evaluations 
 eval_tasks: 100            # ours: the first 100 of the training map's fixed tasks (~0.3 s an evaluation, not counted as training time)
 train_map: fishbone        # paper section 4: the baselines (and the last curriculum stage) train on fishbone
 
-# The ARS, PER, curriculum, baselines and HER sections hold keys that one method reads (clars/methods.py
+# The ARS, PER, curriculum, baselines and HER sections hold keys that one method reads (clars/algos/__init__.py
 # OWN_KEYS): changing one makes only that method's runs stale.
 
 # ---- ARS, adaptive reward shaping (sections 3.1, 3.2; ExploRS, Devidze et al. 2022) ----
@@ -48,6 +49,7 @@ ars_update_every: 8        # ours: N_r as Q gradient steps per η (and critic) s
 ars_window: 4096           # ref: ExploRS updates η on recent on-policy data; ours: (13) and (16) sample the last 4096 stored transitions
 tau_min: 0.05              # ours: floor of the softmax temperature τ = ε (section 3.1), ε's own final value
 ars_reward: network        # paper section 3.1: r_η is a network (the shared CNN). ours: decided for the decisive run (issue 21): q_features, the only r_η that learned a reward of the state (r's best move a shortest-path move in 82-86% of states against 49% for the best fixed move) and learned blank as PER alone did (0.961 vs 0.970); kept here until the pinned runs are retrained (learning.md item 15)
+ars_reward_init: zero      # ours: r_η's output layer (ars_reward: network) starts at zero, so ARS starts as no shaping. ref: ExploRS's reward network starts at PyTorch's default initialisation (default), a candidate of the learning study (learning.md item 13)
 ars_after_exploration: false  # ours: decided for the decisive run with q_features: true (the shaping and (13) start once ε first reaches its floor, as ExploRS switches its learned reward on late; learning.md item 15)
 
 # ---- PER, prioritized replay (section 3.2; Schaul et al. 2016) ----
@@ -72,12 +74,12 @@ eppe_adapt_rate: 0.5       # ours: step size of the multiplicative weight update
 # ---- HER, hindsight experience replay (her_dqn: a reference method, not in the paper; Andrychowicz et al. 2017) ----
 her_strategy: future       # ref: Andrychowicz et al. 2017 (section 4.5): a relabelled goal is a cell the agent reached later in the same episode, their best strategy; episode draws from the whole episode
 her_k: 4                   # ref: Andrychowicz et al. 2017: k = 4 relabelled goals per stored transition; at the same buffer_size the replay then spans about a fifth of DQN's environment steps
-her_reward: environment    # ours: a relabelled step's reward and end are clars.env._transition's for the new goal, reaching it ends the episode as in the task; reward_only keeps the real episode's end (SB3's HerReplayBuffer) and would bootstrap from the agent standing on its goal, a state the task never has
+her_reward: environment    # ours: a relabelled step's reward and end are clars.envs.gridpath._transition's for the new goal, reaching it ends the episode as in the task; reward_only keeps the real episode's end (SB3's HerReplayBuffer) and would bootstrap from the agent standing on its goal, a state the task never has
 her_collisions: keep       # ours: a collision is stored once, with its real goal: "future" offers it no goal but the cell it stayed in, and its −λ1 and end are the same for every goal; relabel gives it k goals from the cells the episode reached before
 
 # ---- pipeline (workflow/rules) ----
 seeds: [0, 1, 2]                       # ours: 3 seeds per configuration (README explains the intervals)
-reference_methods: []                  # ours: methods the paper lacks (clars.methods.REFERENCE_METHODS), trained as every configuration and shown beside the paper's methods in Tables 2-3, Figure 2 and fig_greedy_success, never judged in CLAIMS.md; the pinned 200000-step run predates her_dqn
+reference_methods: []                  # ours: methods the paper lacks (clars.algos.REFERENCE_METHODS), trained as every configuration and shown beside the paper's methods in Tables 2-3, Figure 2 and fig_greedy_success, never judged in CLAIMS.md; the pinned 200000-step run predates her_dqn
 sensitivity_weights: [0.1, 0.3, 0.5]   # paper section 4.1
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]
 rollout_episodes: 3                    # ours: episodes per rerun recording

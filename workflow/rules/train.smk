@@ -9,7 +9,7 @@ rule run_config:
         f"{R}/runs/{{run_id}}/config.yaml",
     params:
         # Recorded by Snakemake: a changed key that the run reads rewrites the file and so retrains
-        # the run, while a key it never reads (seeds, another method's: clars.methods.keys_not_read) does not.
+        # the run, while a key it never reads (seeds, another method's: clars.algos.keys_not_read) does not.
         text=lambda wc: pipeline.run_config_text(config, RUNS[wc.run_id]),
     localrule: True
     run:

@@ -30,6 +30,7 @@ properties:
   epsilon_end: {$ref: "#/definitions/unit"}
   exploration_fraction: {type: number, exclusiveMinimum: 0, maximum: 1}
   max_grad_norm: {$ref: "#/definitions/pos_num"}
+  td_loss: {enum: [squared, huber]}
   device: {enum: [cpu, cuda, auto]}
   checkpoint_every: {$ref: "#/definitions/pos_int"}
   final_eval_tasks: {$ref: "#/definitions/pos_int"}
@@ -43,6 +44,7 @@ properties:
   ars_window: {$ref: "#/definitions/pos_int"}
   tau_min: {$ref: "#/definitions/pos_num"}
   ars_reward: {enum: [network, q_features, oracle]}
+  ars_reward_init: {enum: [zero, default]}
   ars_after_exploration: {type: boolean}
   per_alpha: {$ref: "#/definitions/unit"}
   per_beta_start: {$ref: "#/definitions/unit"}
@@ -72,9 +74,9 @@ properties:
   figures_dir: {type: string, minLength: 1}
 required: [grid_size, collision_penalty, goal_reward, step_penalty, max_steps, total_steps, n_envs, gamma,
   learning_rate, batch_size, buffer_size, learning_starts, train_frequency, n_step, double_dqn,
-  target_update_steps, epsilon_start, epsilon_end, exploration_fraction, max_grad_norm, device, checkpoint_every,
+  target_update_steps, epsilon_start, epsilon_end, exploration_fraction, max_grad_norm, td_loss, device, checkpoint_every,
   final_eval_tasks, eval_every, eval_tasks, train_map, ars_weight, ars_learning_rate, critic_learning_rate, ars_update_every,
-  ars_window, tau_min, ars_reward, ars_after_exploration, per_alpha, per_beta_start, per_eps, curriculum_stages,
+  ars_window, tau_min, ars_reward, ars_reward_init, ars_after_exploration, per_alpha, per_beta_start, per_eps, curriculum_stages,
   curriculum_eval_every, curriculum_eval_tasks, curriculum_threshold, curriculum_restart_exploration, iddqn_weight, count_beta,
   eppe_weight, eppe_adapt_every, eppe_adapt_rate, her_strategy, her_k, her_reward, her_collisions,
   seeds, reference_methods, sensitivity_weights, eval_layouts,

@@ -50,7 +50,7 @@ from pipeline import (  # noqa: E402
     weight_tag,
 )
 
-from clars.env import MOVES  # noqa: E402
+from clars.envs.gridpath import MOVES  # noqa: E402
 from clars.io import atomic_path, metrics_path  # noqa: E402
 
 CURVE_POINTS = 400  # grid points per curve: enough for the eye
@@ -331,7 +331,7 @@ def fig_w_r_in(res: Results):
 
 
 def _layout(name: str):
-    from clars.mapfile import load_map, read_tasks
+    from clars.envs.mapfile import load_map, read_tasks
 
     _, blocked = load_map(name)
     return blocked, read_tasks(tasks_file(name), blocked)
@@ -342,7 +342,7 @@ def intrinsic_grid(r_eta, blocked: np.ndarray, goal) -> np.ndarray:
     nan on obstacles and the goal."""
     import torch
 
-    from clars.nets import labels_on_map
+    from clars.training.nets import labels_on_map
 
     free = np.argwhere(~blocked)
     free = free[~np.all(free == np.asarray(goal), axis=1)]
@@ -371,7 +371,7 @@ def fig_intrinsic_reward(res: Results):
     """What the learned intrinsic reward prefers where: for each ARS run (first seed), with the goal
     fixed and the agent at every free cell, an arrow for the move of the largest w·r_η(s, a) over
     the spread max − min of w·r_η(s, ·) there, i.e. how strongly it prefers that move."""
-    from clars.evaluate import load_intrinsic
+    from clars.tools.evaluate import load_intrinsic
 
     cfg, seed = res.config, res.seeds[0]
     rows = [(f"CLARS-DQN (w = {weight_tag(cfg['ars_weight'])})", ablation_runs(cfg)["full"], cfg["ars_weight"])]
@@ -441,8 +441,9 @@ def draw_path(ax, path: np.ndarray, start, goal, color, offset: float, outcome: 
 
 def fig_trajectories(res: Results):
     """Greedy paths of each main method (first seed) on each unseen layout, on its longest tasks."""
-    from clars.common import rewards_of
-    from clars.evaluate import load_policy, run_greedy
+    from clars.tools.evaluate import load_policy
+    from clars.training.greedy import run_greedy
+    from clars.training.setup import rewards_of
 
     main, unseen, seed = main_runs(res.config), unseen_layouts(res.config), res.seeds[0]
     layouts = {layout: _layout(layout) for layout in unseen}

@@ -5,7 +5,6 @@ environment steps and against wall seconds.
 
     python workflow/scripts/learning_study.py train [SETTING ...] [--jobs 2]  # missing runs, into build/study/
     python workflow/scripts/learning_study.py report                          # results/benchmarks/learning.*
-    python workflow/scripts/learning_study.py variant NAME train dqn ...      # one run with a candidate's patch
 
 Training is `clars train` with one torch thread per job, resumable; the report reads only the
 runs' own files (summary.json, metrics.jsonl.gz). Wall seconds are the runs' training timers, on
@@ -26,9 +25,9 @@ import numpy as np
 from analysis import FLAT_CHANGE, LATE_FRACTION, late_slope
 from pipeline import Run, training_config
 
+from clars.algos import ADDED_KEYS
 from clars.config import load_config
 from clars.io import atomic_write, metrics_lines
-from clars.methods import ADDED_KEYS
 
 RUNS = Path("build/study")
 OUT = Path("results/benchmarks")
@@ -67,7 +66,6 @@ class Setting:
     sets: tuple[str, ...] = ()
     off: tuple[str, ...] = ()  # the parts of CLARS-DQN switched off
     seeds: tuple[int, ...] = (0, 1, 2)
-    variant: str = ""  # a candidate that is not a config key (VARIANTS): the run's code is patched
 
     @property
     def run(self) -> Run:
@@ -124,13 +122,16 @@ SETTINGS = [
     # ExploRS's reward network starts at PyTorch's default initialisation, not at zero, and learns
     # faster than its policy: at α_η = 1e-4, does (13) then learn a reward of the state (r_η's best
     # move a shortest-path move more often than the best fixed move) instead of saturating per action?
-    Setting("blank_ars_per_eta_init_eta1e-4_100k", "ARS on 16x16 blank", "clars_dqn", (*HALF_16, OLD_ETA), ("cl",),
-            variant="eta_default_init"),
+    # (Its kept runs were trained when this candidate was a patch of the code, not yet the key
+    # ars_reward_init: their records name it as the variant "eta_default_init".)
+    Setting("blank_ars_per_eta_init_eta1e-4_100k", "ARS on 16x16 blank", "clars_dqn",
+            (*HALF_16, OLD_ETA, "ars_reward_init=default"), ("cl",)),
     # The peer check's gap (peer.md): our DQN with SB3's Huber loss, in the peer check's own run
     # (`clars bench --peer --steps 100000`, whose runs of our DQN with the squared loss are peer.json's;
     # blank_100k checks on one seed that this setting is that run).
     Setting("blank_100k", "the peer gap", "dqn", PEER_100K, seeds=(0,)),
-    Setting("blank_huber_100k", "the peer gap", "dqn", PEER_100K, variant="huber"),
+    # (Its kept runs were trained when td_loss was a patch of the code: their records say "huber".)
+    Setting("blank_huber_100k", "the peer gap", "dqn", (*PEER_100K, "td_loss=huber")),
     # (13)'s best case: its maximiser under exact advantages (+1 at Q's greedy action, -1 elsewhere)
     # in r_η's place, centred as r_η is, at two small weights, beside PER alone (blank_per_100k).
     Setting("blank_oracle_w0.02_per_100k", "ARS given its fair chance", "clars_dqn",
@@ -155,36 +156,13 @@ SETTINGS = [
 ]
 
 
-# Candidates tried before they earn a config key: a key that the pinned runs' summaries lack would
-# make every one of them out of date, and most candidates are not adopted. Each patches one
-# function of the package in the run's own process (`train_one`); an adopted one becomes a key.
-def eta_default_init():
-    """r_η's output layer at PyTorch's default initialisation, as ExploRS's reward network starts,
-    so the features below it get a gradient from the first step (ours starts it at zero)."""
-    import clars.rewards
-
-    clars.rewards.cnn_reward = lambda size: clars.rewards.CNNReward(size, zero_output=False)
-
-
-def huber():
-    """The Huber loss (smooth L1, δ = 1) on the TD error in place of loss (15)'s square, as SB3's DQN."""
-    import torch.nn.functional as F
-
-    import clars.learner
-
-    clars.learner.td_penalty = lambda td: F.smooth_l1_loss(td, td.new_zeros(td.shape), reduction="none")
-
-
-VARIANTS = {"eta_default_init": eta_default_init, "huber": huber}
-
-
 def run_dir(setting: Setting, seed: int) -> Path:
     return RUNS / setting.name / f"seed{seed}"
 
 
 def write_probe_maps():
-    from clars.layouts import make_tasks
-    from clars.mapfile import write_map, write_tasks
+    from clars.envs.layouts import make_tasks
+    from clars.envs.mapfile import write_map, write_tasks
 
     for path, side, n_tasks in ((TOY, 5, 100), (ROOM, 8, 300)):
         if not path.exists():
@@ -199,8 +177,7 @@ def train_one(setting: Setting, seed: int) -> str:
     if (out / "summary.json").exists():
         return f"{out}: done"
     out.parent.mkdir(parents=True, exist_ok=True)
-    launch = [sys.executable, __file__, "variant", setting.variant] if setting.variant else ["clars"]
-    command = [*launch, "train", setting.method, *setting.run.flags, "--seed", str(seed), "--out", str(out),
+    command = ["clars", "train", setting.method, *setting.run.flags, "--seed", str(seed), "--out", str(out),
                "--resume", "--threads", "1", *[arg for s in setting.sets for arg in ("--set", s)]]
     with open(out.parent / f"seed{seed}.log", "w") as log:
         code = subprocess.call(command, stdout=log, stderr=subprocess.STDOUT)
@@ -233,11 +210,11 @@ def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
     of moves that are) and the best fixed move (one action in every state, as a per-action r_η)."""
     import torch
 
-    from clars.clars_dqn import behaviour_centred
-    from clars.env import TaskSampler
-    from clars.evaluate import load_intrinsic, load_policy
-    from clars.mapfile import load_map
-    from clars.nets import labels_on_map
+    from clars.algos.clars_dqn import behaviour_centred
+    from clars.envs.gridpath import TaskSampler
+    from clars.envs.mapfile import load_map
+    from clars.tools.evaluate import load_intrinsic, load_policy
+    from clars.training.nets import labels_on_map
 
     q_net, summary = load_policy(run)
     r_eta = load_intrinsic(run)
@@ -271,8 +248,8 @@ def shaping_at_the_end(run: Path, map_name: str, n_states: int = 2000) -> dict:
 
 def shortest_path_moves(blocked: np.ndarray, agents: np.ndarray, goals: np.ndarray) -> np.ndarray:
     """(states, 4) bool: which of the moves (up, down, left, right) shortens the way to the goal."""
-    from clars.env import MOVES, Rewards, _transition  # the environment's own move
-    from clars.oracle import distance_field
+    from clars.envs.gridpath import MOVES, Rewards, _transition  # the environment's own move
+    from clars.envs.oracle import distance_field
 
     fields = {goal: distance_field(blocked, goal) for goal in set(map(tuple, goals))}
     dist = np.stack([fields[tuple(goal)] for goal in goals])  # (states, H, W): moves to each state's goal
@@ -302,7 +279,6 @@ def collect(out: Path):
                       for r in map(json.loads, metrics_lines(run)) if "greedy_success_rate" in r]
             record = {"setting": setting.name, "question": setting.question, "method": setting.method,
                       "flags": list(setting.run.flags), "sets": list(setting.sets), "seed": seed,
-                      **({"variant": setting.variant} if setting.variant else {}),
                       **{k: summary[k] for k in ("env_steps", "episodes", "gradient_steps", "wall", "final_eval")},
                       **{k: summary["config"][k] for k in ("train_frequency", "learning_starts", "batch_size")},
                       **({"stage_changes": summary["stage_changes"]} if "stage_changes" in summary else {}),
@@ -482,19 +458,11 @@ def main(argv=None):
     t.add_argument("names", nargs="*", help="settings to train (default: all)")
     t.add_argument("--jobs", type=int, default=2)
     t.add_argument("--seeds", type=int, nargs="*", help="only these seeds (default: each setting's own)")
-    v = sub.add_parser("variant", help="run a clars command with a candidate's patch (VARIANTS)")
-    v.add_argument("variant", choices=sorted(VARIANTS))
-    v.add_argument("clars_args", nargs=argparse.REMAINDER, help="the clars command line, e.g. train dqn --seed 0")
     r = sub.add_parser("report", help="keep the finished runs' figures; write learning.md's table, learning.png/pdf")
     r.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
     if args.command == "train":
         train(args.names, args.jobs, args.seeds)
-    elif args.command == "variant":
-        from clars.cli import main as clars
-
-        VARIANTS[args.variant]()
-        clars(args.clars_args)
     else:
         report(args.out)
 

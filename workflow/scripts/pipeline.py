@@ -15,17 +15,17 @@ from pathlib import Path
 
 import yaml
 
-from clars.io import METRICS  # noqa: F401  (the train rule's output name)
-from clars.methods import (  # noqa: F401  (BASELINES: for the scripts)
+from clars.algos import (  # noqa: F401  (BASELINES: for the scripts)
     BASELINES,
     CLARS_PARTS,
     METHODS,
     REFERENCE_METHODS,
     keys_not_read,
 )
+from clars.io import METRICS  # noqa: F401  (the train rule's output name)
 
 # The methods' names in the tables: the paper's, in the order of its tables, then the reference
-# methods (clars.methods).
+# methods (clars.algos).
 LABELS = {**METHODS, **REFERENCE_METHODS}
 ABLATION_LABELS = {"full": "CLARS-DQN", "no_ars": "CLARS-DQN w/o ARS", "no_per": "CLARS-DQN w/o PER",
                    "no_cl": "CLARS-DQN w/o CL"}
@@ -49,7 +49,7 @@ TRAINED_AT = "trained_at.json"
 @dataclass(frozen=True)
 class Run:
     """One training configuration: ``clars train <method> [--no-PART ...]`` on the config with
-    ``sets`` over it. ``off`` names the parts of CLARS-DQN (clars.methods.CLARS_PARTS) an ablation
+    ``sets`` over it. ``off`` names the parts of CLARS-DQN (clars.algos.CLARS_PARTS) an ablation
     switches off."""
 
     id: str
@@ -90,7 +90,7 @@ def ars_dqn_run(w) -> Run:
 
 
 def main_runs(config: dict) -> dict[str, Run]:
-    """The paper's comparison (Tables 2-3, Figure 2), by method in the order of clars.methods.METHODS:
+    """The paper's comparison (Tables 2-3, Figure 2), by method in the order of clars.algos.METHODS:
     each method's run under its own name, IDDQN's at ``iddqn_weight`` (it is also the weight study's)."""
     return {m: iddqn_run(config["iddqn_weight"]) if m == "iddqn" else Run(m, m) for m in METHODS}
 
@@ -164,7 +164,7 @@ def retype_cli_lists(config: dict) -> None:
 
 def training_config(config: dict, run: Run) -> dict:
     """The config keys that determine a run's training (not those it never reads:
-    clars.methods.keys_not_read), with the run's own overrides."""
+    clars.algos.keys_not_read), with the run's own overrides."""
     ignored = keys_not_read(run.method, run.off)
     cfg = {k: v for k, v in config.items() if k not in ignored}
     cfg.update(run.sets)
@@ -183,7 +183,7 @@ def train_args(run: Run) -> str:
 
 
 def map_file(name: str, maps_dir: str = "maps") -> str:
-    """The file a layout name stands for (as `clars.mapfile.load_map` resolves it); a path stays."""
+    """The file a layout name stands for (as `clars.envs.mapfile.load_map` resolves it); a path stays."""
     return name if "/" in name or name.endswith(".map") else f"{maps_dir}/{name}.map"
 
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import json
 import shutil
 import sys
 from pathlib import Path
@@ -18,7 +19,7 @@ from claims import write_claims
 from pipeline import all_runs, keys_not_read, read_yaml, training_config
 from tables import write_tables
 
-from clars.methods import ADDED_KEYS
+from clars.algos import ADDED_KEYS, BASELINES
 
 MAX_DIFF_LINES = 40  # of each differing file's diff
 
@@ -60,18 +61,43 @@ def check_run_configs(res: Results) -> list[str]:
 README_TABLES = ("table2_training", "table3_unseen")
 
 
+def bench_block(bench: dict) -> str:
+    """The pinned `clars bench` (bench.json) in the README's words: each number as bench.md has it."""
+    methods, network, greedy = bench["methods"], bench["network"], bench["inference"]["methods"]
+
+    def ratio(method, unit="per_1000_steps"):
+        return methods[method][f"ratio_to_dqn_{unit}"]["median"]
+
+    shaping = [ratio(m) for m in BASELINES if m != "dqn"]
+    variants = {v: row["speedup_over_fp32"]["median"] for v, row in network["variants"].items()}
+    rate = network["variants"]["fp32"]["updates_per_second"]["median"]
+    greedy_us = greedy["dqn"]["microseconds_per_step"]["median"]
+    ars_share = bench["breakdown"]["parts"]["ars"]["share"]["median"]
+    return (f"On {bench['machine']['cpu']} ({bench['settings']['steps']} steps a run, {bench['settings']['repeats']} "
+            f"repeats, medians): per 1000 environment steps the three shaping baselines cost {min(shaping):.2f}–"
+            f"{max(shaping):.2f}× DQN, ARS-DQN {ratio('ars_dqn'):.2f}× and CLARS-DQN {ratio('clars_dqn'):.2f}×; "
+            f"ARS's own work (r_η while acting, the η and critic updates) is {ars_share:.0%} of ARS-DQN's time. "
+            f"Per 100 episodes CLARS-DQN costs {ratio('clars_dqn', 'per_100_episodes'):.1f}× DQN. One update of the "
+            f"CNN on a batch of {network['batch_size']} takes {1000 / rate:.0f} ms on one core ({rate:.0f} updates/s), "
+            f"{methods['dqn']['network_share']['median']:.0%} of DQN's training time with its acting passes; bf16 "
+            f"autocast makes it {variants['bf16']:.2f}× as fast, channels-last {variants['channels_last']:.2f}×, a "
+            f"leaner CNN {variants['lean']:.2f}×. A greedy step takes {greedy_us:.0f} µs for DQN; CLARS-DQN's, "
+            f"{greedy['clars_dqn']['ratio_to_dqn']['median']:.2f}× that.")
+
+
 def readme_blocks(results: Path) -> dict[str, str]:
     """What the README shows between its markers, by block name, as generated from ``results``:
-    CLAIMS.md's count of verdicts (on the first screen), the pinned Tables 2 and 3, and CLAIMS.md's
+    CLAIMS.md's count of verdicts (on the first screen), the pinned Tables 2 and 3, CLAIMS.md's
     table of each configuration at a glance (where its curriculum got, its per-seed final success,
-    whether its curve flattened and by how much it still moved)."""
+    whether its curve flattened and by how much it still moved), and the pinned benchmark's numbers."""
     claims_md = (results / "CLAIMS.md").read_text().splitlines()
     counts = next(line for line in claims_md if line.startswith("**"))
     tables = "\n\n".join((results / "tables" / f"{name}.md").read_text().strip() for name in README_TABLES)
     start = next(i for i, line in enumerate(claims_md) if line.startswith("| configuration | run |"))
     end = next((i for i in range(start, len(claims_md)) if not claims_md[i].startswith("|")), len(claims_md))
+    bench = json.loads((results / "benchmarks" / "bench.json").read_text(encoding="utf-8"))
     return {"verdict": f"{counts} Claim by claim: [`results/CLAIMS.md`](results/CLAIMS.md).", "tables": tables,
-            "runs": "\n".join(claims_md[start:end])}
+            "runs": "\n".join(claims_md[start:end]), "bench": bench_block(bench)}
 
 
 def markers(name: str) -> tuple[str, str]:

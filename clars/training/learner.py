@@ -12,8 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 
-from clars.nets import GridCNN
+from clars.training.nets import GridCNN
 
 
 def adam(parameters, lr: float) -> torch.optim.Adam:
@@ -105,10 +106,17 @@ def n_step_returns(reward: np.ndarray, terminated: bool, n: int, gamma: float):
     return summed.astype(np.float32), last, done, (gamma**m).astype(np.float32)
 
 
-def td_loss(q_net, target_net, batch: dict, double: bool, weights=None):
-    """Loss (15) on n-step targets, ``(R + γ^m Q_target(s', a') − Q(s, a))²`` with
-    a' = argmax Q_target(s', ·), or argmax Q(s', ·) for Double DQN; ``weights`` are prioritized
-    replay's importance weights. Returns (loss, TD errors)."""
+# Loss (15)'s penalty on each TD error, by the config's td_loss.
+TD_PENALTIES = {
+    "squared": lambda td: td.pow(2),  # paper eq. (15)
+    "huber": lambda td: F.smooth_l1_loss(td, torch.zeros_like(td), reduction="none"),  # ref: SB3's DQN, δ = 1
+}
+
+
+def td_loss(q_net, target_net, batch: dict, double: bool, weights=None, penalty=TD_PENALTIES["squared"]):
+    """Loss (15) on n-step targets, ``penalty(R + γ^m Q_target(s', a') − Q(s, a))`` (the square
+    unless told) with a' = argmax Q_target(s', ·), or argmax Q(s', ·) for Double DQN; ``weights``
+    are prioritized replay's importance weights. Returns (loss, TD errors)."""
     q = q_net(batch["obs"]).gather(1, batch["action"][:, None]).squeeze(1)
     with torch.no_grad():
         next_values = target_net(batch["next_obs"])
@@ -119,14 +127,8 @@ def td_loss(q_net, target_net, batch: dict, double: bool, weights=None):
             next_q = next_values.max(1).values
         target = batch["reward"] + batch["discount"] * (1.0 - batch["done"]) * next_q
     td = target - q
-    penalty = td_penalty(td) if weights is None else weights * td_penalty(td)
-    return penalty.mean(), td.detach()
-
-
-def td_penalty(td: torch.Tensor) -> torch.Tensor:
-    """Loss (15)'s penalty on each TD error: its square. (The learning study's `huber` candidate
-    replaces this function, SB3's smooth L1.)"""
-    return td.pow(2)
+    penalties = penalty(td) if weights is None else weights * penalty(td)
+    return penalties.mean(), td.detach()
 
 
 class QLearner:
@@ -142,9 +144,10 @@ class QLearner:
         self.target_net = network().to(device)
         self.target_net.load_state_dict(self.q_net.state_dict())
         self.optimizer = adam(self.q_net.parameters(), cfg["learning_rate"])
+        self.penalty = TD_PENALTIES[cfg["td_loss"]]
 
     def update(self, batch: dict, clock: Clock, weights=None) -> tuple[float, torch.Tensor]:
-        loss, td = td_loss(self.q_net, self.target_net, batch, self.cfg["double_dqn"], weights)
+        loss, td = td_loss(self.q_net, self.target_net, batch, self.cfg["double_dqn"], weights, self.penalty)
         gradient_step(self.optimizer, loss, self.cfg["max_grad_norm"])
         clock.grad_steps += 1
         if clock.grad_steps % self.cfg["target_update_steps"] == 0:

@@ -25,7 +25,6 @@ The paper's own figures are not repeated here: the pipeline's tables set them be
 from __future__ import annotations
 
 import contextlib
-import importlib
 import json
 import os
 import statistics
@@ -38,17 +37,20 @@ import numpy as np
 import torch
 from torch import nn
 
-from clars import clars_dqn, dqn, layouts
-from clars.common import batch_tensors, cpu_model, training_device
+from clars import algos
+from clars.algos import BASELINES, METHODS, clars_dqn, dqn
 from clars.config import load_config, validate
-from clars.env import TaskSampler
+from clars.envs import layouts
+from clars.envs.gridpath import TaskSampler
+from clars.envs.mapfile import map_path, read_tasks, tasks_path
 from clars.errors import ClarsError
-from clars.evaluate import load_policy
 from clars.io import atomic_write, metrics_lines, write_json
-from clars.learner import Clock, QLearner
-from clars.mapfile import map_path, read_tasks, tasks_path
-from clars.methods import BASELINES, METHODS
-from clars.nets import GridCNN, build_labels
+from clars.tools.evaluate import load_policy
+from clars.training.collect import batch_tensors
+from clars.training.learner import Clock, QLearner
+from clars.training.nets import GridCNN, build_labels
+from clars.training.setup import training_device
+from clars.training.timing import cpu_model
 
 # Where a bare `clars bench` writes: never the pinned results/benchmarks, which only the pipeline
 # or an explicit --out writes.
@@ -67,7 +69,7 @@ QUICK_OVERRIDES = {"n_envs": 4, "batch_size": 8, "buffer_size": 2000, "learning_
 # The timed runs, in the paper's table order: its methods, and ARS-DQN (CLARS-DQN without the
 # curriculum, section 4.1), the method of its Tables 4-6.
 TIMED = {**{m: METHODS[m] for m in BASELINES}, "ars_dqn": "ARS-DQN", "clars_dqn": METHODS["clars_dqn"]}
-PARTS = ("network", "ars", "other", "total")  # the loop's timers (clars.common.Timers)
+PARTS = ("network", "ars", "other", "total")  # the loop's timers (clars.training.timing.Timers)
 UNITS = {"per_100_episodes": ("episodes", 100), "per_1000_steps": ("env_steps", 1000)}
 MIB = 2**20
 SCALE_SIZES = (12, 16, 32)
@@ -108,7 +110,7 @@ def train_method(method: str, cfg: dict, seed: int, out: Path) -> dict:
     """Train ``method`` through its own ``train`` function; returns its summary."""
     if method == "ars_dqn":
         return clars_dqn.train(cfg, seed, out, switches=clars_dqn.Switches(cl=False))
-    return importlib.import_module(f"clars.{method}").train(cfg, seed, out)
+    return algos.module(method).train(cfg, seed, out)
 
 
 def timed_run(method: str, cfg: dict, seed: int, out: Path) -> dict:
@@ -370,7 +372,7 @@ def first_reaching(evaluations: list[dict], threshold: float) -> dict | None:
 
 def train_ours(cfg: dict, seed: int, out: Path) -> dict:
     """Our DQN, evaluated by its own loop: the progress evaluations of its metrics (off its timers)
-    and the final evaluation of its summary, both through `clars.evaluate.run_greedy`."""
+    and the final evaluation of its summary, both through `clars.tools.evaluate.run_greedy`."""
     summary = dqn.train(cfg, seed, out)
     lines = [json.loads(line) for line in metrics_lines(out)]
     return {"env_steps": summary["env_steps"], "gradient_steps": summary["gradient_steps"],
@@ -402,7 +404,7 @@ def run_peer(cfg: dict, steps: int, seeds: list[int], runs_dir: Path) -> dict:
     try:
         import stable_baselines3
 
-        from clars import peer
+        from clars.tools import peer
     except ImportError:
         raise ClarsError("--peer needs stable-baselines3: pip install 'clars[bench]'") from None
 

@@ -30,13 +30,15 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from clars.common import MODEL, rewards_of
-from clars.env import ACTION_NAMES, AGENT, GOAL, MOVES, PALETTE, VecGridPath, render_rgb
+from clars.envs.gridpath import ACTION_NAMES, AGENT, GOAL, MOVES, PALETTE, VecGridPath, render_rgb
+from clars.envs.mapfile import read_tasks, tasks_path
 from clars.errors import ClarsError
-from clars.evaluate import load_eval_map, load_intrinsic, load_policy, random_tasks, run_greedy
 from clars.io import atomic_path
-from clars.mapfile import read_tasks, tasks_path
-from clars.nets import labels_on_map
+from clars.tools.evaluate import load_eval_map, load_intrinsic, load_policy, random_tasks
+from clars.training.greedy import run_greedy
+from clars.training.nets import labels_on_map
+from clars.training.rundir import MODEL
+from clars.training.setup import rewards_of
 
 APPLICATION_ID = "clars"
 # One colour per action, the same in the Q and r_in plots (matplotlib's tab10 blue, orange, green, red).

@@ -17,7 +17,7 @@ exactly, so no approximation is needed:
 * The shaping sees each finished episode once, before it is stored, and counts its visits in step
   order, so the bonus of a step is what an online counter would have paid.
 
-Config keys: ``count_beta`` (β); everything else is DQN's (``clars.dqn``).
+Config keys: ``count_beta`` (β); everything else is DQN's (``clars.algos.dqn``).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clars import dqn
+from clars.algos import dqn
 
 
 def running_occurrence(keys: np.ndarray) -> np.ndarray:

@@ -33,14 +33,14 @@ from pathlib import Path
 
 import numpy as np
 
-from clars import oracle
+from clars.envs import oracle
 from clars.errors import ClarsError
 from clars.io import atomic_write
 
 # A wheel ships the layouts inside the package (pyproject.toml puts maps/ at clars/maps); a clone
 # or an editable install reads the repository's maps/.
-_PACKAGED_MAPS = Path(__file__).resolve().parent / "maps"
-MAPS_DIR = _PACKAGED_MAPS if _PACKAGED_MAPS.is_dir() else Path(__file__).resolve().parents[1] / "maps"
+_PACKAGED_MAPS = Path(__file__).resolve().parents[1] / "maps"
+MAPS_DIR = _PACKAGED_MAPS if _PACKAGED_MAPS.is_dir() else Path(__file__).resolve().parents[2] / "maps"
 MAX_SIDE = 2048
 MAX_CELLS = MAX_SIDE * MAX_SIDE
 # Room for any map within MAX_CELLS, even one a cell wide with CRLF line ends (3 bytes a cell).

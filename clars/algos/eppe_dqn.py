@@ -26,7 +26,7 @@ the last adaptation:
   agent fails, down to 0.1× as it succeeds, so late updates refine instead of undo.
 
 Config keys: ``eppe_weight`` (W), ``eppe_adapt_every``, ``eppe_adapt_rate``, ``learning_rate`` (the
-base rate); everything else is DQN's (``clars.dqn``).
+base rate); everything else is DQN's (``clars.algos.dqn``).
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-from clars import dqn
-from clars.iddqn import crowding, progress
+from clars.algos import dqn
+from clars.algos.iddqn import crowding, progress
 
 COMPONENTS = ("progress", "safety", "smoothness")
 LR_FLOOR = 0.1  # the learning rate never drops below this fraction of ``learning_rate``

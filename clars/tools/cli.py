@@ -8,24 +8,23 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import importlib
 import sys
 
-from clars import __version__
+from clars import __version__, algos
+from clars.algos import CLARS_PARTS, METHODS, REFERENCE_METHODS
+from clars.envs.mapfile import MAX_SIDE
 from clars.errors import ClarsError
-from clars.mapfile import MAX_SIDE
-from clars.methods import CLARS_PARTS, METHODS, REFERENCE_METHODS
-from clars.tensorboard import EVERY
+from clars.tools.tensorboard import EVERY
 
 
 def cmd_maps(args):
-    from clars.layouts import cli_maps
+    from clars.envs.layouts import cli_maps
 
     cli_maps(args)
 
 
 def cmd_check_map(args):
-    from clars.layouts import cli_check_map
+    from clars.envs.layouts import cli_check_map
 
     cli_check_map(args)
 
@@ -40,7 +39,7 @@ def cmd_train(args):
     kwargs = {}
     switches_off = [name for name in CLARS_PARTS if getattr(args, f"no_{name}")]
     if args.method == "clars_dqn":
-        from clars.clars_dqn import Switches
+        from clars.algos.clars_dqn import Switches
 
         kwargs["switches"] = Switches(**{name: False for name in switches_off})
     elif switches_off:
@@ -48,7 +47,7 @@ def cmd_train(args):
     if cfg["total_steps"] < cfg["learning_starts"]:
         print(f"clars: warning: total_steps ({cfg['total_steps']}) is less than learning_starts "
               f"({cfg['learning_starts']}): the run ends before its first gradient step", file=sys.stderr)
-    module = importlib.import_module(f"clars.{args.method}")
+    module = algos.module(args.method)
     with tensorboard_curves(args, cfg):
         summary = module.train(cfg, args.seed, args.out, resume=args.resume, **kwargs)
     final = summary["final_eval"]
@@ -61,20 +60,20 @@ def tensorboard_curves(args, cfg):
     """With --tensorboard, the run's curves also go to TensorBoard as it logs them; without, nothing."""
     if not args.tensorboard:
         return contextlib.nullcontext()
-    from clars.tensorboard import live
+    from clars.tools.tensorboard import live
 
     return live(args.out, cfg, args.tensorboard_every)
 
 
 def cmd_tensorboard(args):
-    from clars.tensorboard import cli_tensorboard
+    from clars.tools.tensorboard import cli_tensorboard
 
     cli_tensorboard(args)
 
 
 def cmd_evaluate(args):
-    from clars.evaluate import evaluate
     from clars.io import write_json
+    from clars.tools.evaluate import evaluate
 
     result = evaluate(args.checkpoint, args.map, tasks=args.tasks, n_tasks=args.n_tasks, seed=args.seed)
     if args.out:
@@ -84,19 +83,19 @@ def cmd_evaluate(args):
 
 
 def cmd_record(args):
-    from clars.record import cli_record
+    from clars.tools.record import cli_record
 
     cli_record(args)
 
 
 def cmd_replay(args):
-    from clars.record import cli_replay
+    from clars.tools.record import cli_replay
 
     cli_replay(args)
 
 
 def cmd_bench(args):
-    from clars.bench import cli_bench
+    from clars.tools.bench import cli_bench
 
     cli_bench(args)
 

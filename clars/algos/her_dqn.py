@@ -9,7 +9,7 @@ reached at a step t' drawn uniformly from t, ..., T−1 of the same episode (the
 ``her_strategy: episode`` draws t' from the whole episode), and the transition
 (s_t‖g', a_t, r', s_{t+1}‖g') is stored beside the real one.
 
-* r' and the end of a relabelled transition are the environment's for g': `clars.env._transition`
+* r' and the end of a relabelled transition are the environment's for g': `clars.envs.gridpath._transition`
   moves the agent from the same cell with the same action towards g' (−λ1 and the end on a
   collision, +λ2 and the end on reaching g', −λ3 otherwise). With n-step targets the window stops
   where the environment would stop it for g' (``her_reward: environment``); ``reward_only`` keeps
@@ -26,7 +26,7 @@ Goals are drawn from the run's generator, which checkpoints keep, so a resumed r
 The relabelled transitions take the extrinsic reward alone: HER here is plain DQN's relabelling,
 with no shaping term to recompute for another goal.
 
-Everything else is DQN's (`clars.dqn`): the same learner, network, replay buffer and
+Everything else is DQN's (`clars.algos.dqn`): the same learner, network, replay buffer and
 hyperparameters, and the same gradient steps per environment step. An environment step is stored
 up to 1 + k times, so the buffer (``buffer_size``, as for every method) spans about 1/(1 + k) of
 DQN's environment steps.
@@ -40,14 +40,15 @@ from pathlib import Path
 
 import numpy as np
 
-from clars import dqn
-from clars.common import Episode, rewards_of
-from clars.env import Rewards, _transition
+from clars.algos import dqn
+from clars.envs.gridpath import Rewards, _transition
+from clars.training.collect import Episode
+from clars.training.setup import rewards_of
 
 
 class Unshaped(dqn.NoShaping):
     """HER trains on the extrinsic reward alone, as DQN does; the name marks the run (its summary,
-    and the config keys it reads: `clars.methods.OWN_KEYS`)."""
+    and the config keys it reads: `clars.algos.OWN_KEYS`)."""
 
     name = "her_dqn"
 
@@ -73,7 +74,7 @@ def relabelled(episode: Episode, steps: np.ndarray, goals: np.ndarray, blocked: 
                gamma: float, n_step: int, goal_ends: bool = True) -> dict:
     """The n-step transitions of ``episode`` from ``steps``, each with its row of ``goals`` in place of
     the episode's goal, as a replay batch like `Episode.transitions`. Each step's reward and end are
-    what the environment (`clars.env._transition`) gives for the new goal; the window stops at the
+    what the environment (`clars.envs.gridpath._transition`) gives for the new goal; the window stops at the
     first end (``goal_ends``) or, as the real episode's, only at its own end."""
     T, n = len(episode), len(steps)
     window = steps[:, None] + np.arange(n_step)  # (n, n_step): the steps of each transition's window
@@ -88,7 +89,7 @@ def relabelled(episode: Episode, steps: np.ndarray, goals: np.ndarray, blocked: 
     else:
         counted = inside
         done = episode.terminated & (steps + counted.sum(axis=1) == T)
-    summed = np.zeros(n, np.float64)  # summed as clars.learner.n_step_returns sums, to the same bits
+    summed = np.zeros(n, np.float64)  # summed as clars.training.learner.n_step_returns sums, to the same bits
     for j in range(n_step):
         summed += np.where(counted[:, j], gamma**j * reward[:, j], 0)
     m = counted.sum(axis=1)
@@ -105,7 +106,7 @@ def relabelled(episode: Episode, steps: np.ndarray, goals: np.ndarray, blocked: 
 
 
 class Hindsight:
-    """HER's relabelling (the interface of `clars.dqn.NoRelabelling`): up to ``her_k`` more
+    """HER's relabelling (the interface of `clars.algos.dqn.NoRelabelling`): up to ``her_k`` more
     transitions per step of each finished episode, each towards a cell the episode reached."""
 
     def __init__(self, stage, cfg: dict, rng: np.random.Generator):

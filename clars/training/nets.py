@@ -10,9 +10,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from clars.env import AGENT, GOAL, OBSTACLE
-
-CHANNEL_CODES = (OBSTACLE, AGENT, GOAL)
+from clars.envs.gridpath import AGENT, CHANNEL_CODES, GOAL
 
 
 class GridCNN(nn.Module):

@@ -13,11 +13,12 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from clars.envs.mapfile import load_map
+from clars.envs.oracle import components
 from clars.errors import ClarsError
-from clars.mapfile import load_map
-from clars.oracle import components
 
 EMPTY, OBSTACLE, AGENT, GOAL = 0, 1, 2, 3
+CHANNEL_CODES = (OBSTACLE, AGENT, GOAL)  # one 0/1 plane per non-empty code, in this order (the CNN, OneHotPlanes)
 ACTION_NAMES = ("up", "down", "left", "right")
 MOVES = np.array([[-1, 0], [1, 0], [0, -1], [0, 1]], dtype=np.int16)
 
@@ -212,7 +213,7 @@ class GridPathEnv(gym.Env):
 
 class OneHotPlanes(gym.ObservationWrapper):
     """The label matrix as the network sees it: one 0/1 plane per non-empty code (obstacle, agent,
-    goal, in `clars.nets.CHANNEL_CODES` order), flattened to a uint8 vector of 3·L·W.
+    goal, in `CHANNEL_CODES` order), flattened to a uint8 vector of 3·L·W.
 
     For libraries that take only images or flat vectors, e.g. Stable-Baselines3, whose
     ``check_env`` accepts ``OneHotPlanes(gymnasium.make("clars/GridPath-v0", map=...))`` without
@@ -222,8 +223,6 @@ class OneHotPlanes(gym.ObservationWrapper):
 
     def __init__(self, env: gym.Env):
         super().__init__(env)
-        from clars.nets import CHANNEL_CODES  # imported here: clars.nets imports this module
-
         self.codes = np.array(CHANNEL_CODES, np.int8)[:, None, None]
         self.observation_space = gym.spaces.Box(0, 1, (self.codes.size * env.observation_space.shape[0]
                                                        * env.observation_space.shape[1],), np.uint8)

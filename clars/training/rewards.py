@@ -8,7 +8,7 @@ batch of label matrices to one value per action, r(s, ·) in [-1, 1]:
 * ``oracle``: not learned, the maximiser of equation (13) under exact advantages: +1 at Q's greedy
   action, -1 elsewhere (the best case of any r_η, a probe of what (13) can buy on this task).
 
-Training code (clars.clars_dqn) and the tools that read a finished run (clars.evaluate, record,
+Training code (clars.algos.clars_dqn) and the tools that read a finished run (clars.tools.evaluate, record,
 the figures) build them from here, so a run's reward is the same function in both.
 """
 
@@ -18,7 +18,7 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from clars.nets import GridCNN
+from clars.training.nets import GridCNN
 
 KINDS = ("network", "q_features", "oracle")
 STORED_AS = {"network": "r_eta", "q_features": "r_head"}  # name in model.safetensors; the oracle has no weights
@@ -43,8 +43,8 @@ class CNNReward(IntrinsicReward, GridCNN):
             torch.nn.init.zeros_(self.head[-1].bias)
 
 
-def cnn_reward(size: int) -> GridCNN:
-    return CNNReward(size)
+def cnn_reward(size: int, zero_output: bool = True) -> GridCNN:
+    return CNNReward(size, zero_output=zero_output)
 
 
 class QFeatureReward(IntrinsicReward, nn.Module):
@@ -84,9 +84,10 @@ class OracleReward(IntrinsicReward, nn.Module):
             return 2.0 * F.one_hot(self._q[0](labels).argmax(1), 4).float() - 1.0
 
 
-def intrinsic_reward(kind: str, size: int, q_net: GridCNN) -> nn.Module:
+def intrinsic_reward(kind: str, size: int, q_net: GridCNN, zero_output: bool = True) -> nn.Module:
+    """The config's ars_reward; ``zero_output`` (ars_reward_init: zero) starts r_η's output layer at zero."""
     if kind == "network":
-        return cnn_reward(size)
+        return cnn_reward(size, zero_output)
     if kind == "q_features":
         return QFeatureReward(q_net)
     return OracleReward(q_net)

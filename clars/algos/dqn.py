@@ -6,7 +6,7 @@ for every baseline in section 4); each finished episode goes into a uniform repl
 transitions; from ``learning_starts`` environment steps on, the Q-network takes one gradient step
 of loss (15), ``(R + γ^n max_a' Q(s', a'; θ⁻) − Q(s, a; θ))²``, every ``train_frequency``
 environment steps, with the target network θ⁻ copied from θ every ``target_update_steps``
-gradient steps (`clars.learner`).
+gradient steps (`clars.training.learner`).
 
 The reward-shaping baselines (IDDQN, Count-based DQN, EPPE-DQN) are this loop with a ``shaping``
 object that adds their term to the reward of each stored transition; DQN with hindsight experience
@@ -20,22 +20,14 @@ from pathlib import Path
 
 import numpy as np
 
-from clars.common import (
-    Collector,
-    Latest,
-    RunDir,
-    Timers,
-    batch_tensors,
-    check_finite,
-    episode_record,
-    load_stages,
-    seeded,
-    training_device,
-)
-from clars.learner import Clock, QLearner
-from clars.methods import keys_not_read
-from clars.replay import ReplayBuffer
-from clars.summary import final_summary, progress_eval
+from clars.algos import keys_not_read
+from clars.training.collect import Collector, batch_tensors
+from clars.training.learner import Clock, QLearner
+from clars.training.replay import ReplayBuffer
+from clars.training.rundir import Latest, RunDir, check_finite, episode_record
+from clars.training.setup import load_stages, seeded, training_device
+from clars.training.summary import final_summary, progress_eval
+from clars.training.timing import Timers
 
 
 class NoShaping:
@@ -67,7 +59,7 @@ class NoShaping:
 
 class NoRelabelling:
     """Plain DQN stores each finished episode's own transitions and nothing more. The interface of
-    a relabelling (`clars.her_dqn`): ``transitions(episode)`` gives the replay batches to store
+    a relabelling (`clars.algos.her_dqn`): ``transitions(episode)`` gives the replay batches to store
     besides the episode's own, drawing any randomness from the run's generator (which checkpoints
     keep)."""
 

@@ -15,7 +15,7 @@ ARS (sections 3.1-3.2), following ExploRS (Devidze, Kamalaruban & Singla, NeurIP
   standard deviation of r_η(s, ·) over the actions averaged over the episode's states, and
   w_r_spread, w times it: how much ARS can re-rank actions, to read against λ3.
 * The Q-network learns from r_ex + w·r_in (equation (3)) with loss (15), PER-weighted, on the same
-  n-step targets as every method (`clars.learner`).
+  n-step targets as every method (`clars.training.learner`).
 * Every ``ars_update_every`` Q gradient steps, one step with Q and V fixed ascends the
   meta-gradient of equation (13),
   E[π_τ(a|s) · (G_ex(s, a) − V(s)) · ∇_η (r_η(s, a) − Σ_b π_τ(b|s) r_η(s, b))],
@@ -49,7 +49,7 @@ sooner (learning.md, item 13).
 
 Options the learning study measured (learning.md, items 15 and 16; each a config key, ``ours``):
 
-* ``ars_reward``: what r is (`clars.rewards`): ``network`` (the paper's r_η, the default),
+* ``ars_reward``: what r is (`clars.training.rewards`): ``network`` (the paper's r_η, the default),
   ``q_features`` (a linear head without bias on the Q-network's detached penultimate features,
   centred by their running mean: it cannot express one value per action shared by all states),
   or ``oracle`` ((13)'s maximiser, +1 at Q's greedy action and −1 elsewhere, nothing learned: the
@@ -76,27 +76,17 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from clars.common import (
-    Collector,
-    Extras,
-    Latest,
-    RunDir,
-    Timers,
-    batch_tensors,
-    check_finite,
-    episode_record,
-    load_stages,
-    returns_to_go,
-    seeded,
-    training_device,
-)
-from clars.curriculum import Curriculum, greedy_success_rate
-from clars.learner import Clock, QLearner, adam, gradient_step
-from clars.methods import CLARS_PARTS, keys_not_read
-from clars.nets import GridCNN
-from clars.replay import PrioritizedReplayBuffer, UniformReplay
-from clars.rewards import STORED_AS, intrinsic_reward, spread
-from clars.summary import final_summary, progress_eval
+from clars.algos import CLARS_PARTS, keys_not_read
+from clars.training.collect import Collector, Extras, batch_tensors, returns_to_go
+from clars.training.curriculum import Curriculum, greedy_success_rate
+from clars.training.learner import Clock, QLearner, adam, gradient_step
+from clars.training.nets import GridCNN
+from clars.training.replay import PrioritizedReplayBuffer, UniformReplay
+from clars.training.rewards import STORED_AS, intrinsic_reward, spread
+from clars.training.rundir import Latest, RunDir, check_finite, episode_record
+from clars.training.setup import load_stages, seeded, training_device
+from clars.training.summary import final_summary, progress_eval
+from clars.training.timing import Timers
 
 
 @dataclass(frozen=True)
@@ -141,7 +131,7 @@ def behaviour_centred(r_values: torch.Tensor, q_values: torch.Tensor, actions: t
 
 
 class ARS:
-    """Adaptive reward shaping: the intrinsic reward r (``ars_reward``: clars.rewards), its critic
+    """Adaptive reward shaping: the intrinsic reward r (``ars_reward``: clars.training.rewards), its critic
     V, their optimizers and updates. With ``ars_after_exploration`` the shaping and (13)'s steps
     wait until ε first reaches its floor (ExploRS switches its learned reward on late); V learns
     from the start."""
@@ -152,7 +142,8 @@ class ARS:
         size = cfg["grid_size"]
         self.cfg, self.weight, self.clock = cfg, cfg["ars_weight"], clock
         self.learned = cfg["ars_reward"] != "oracle"
-        self.r_eta = intrinsic_reward(cfg["ars_reward"], size, q_net).to(device)
+        zero_output = cfg["ars_reward_init"] == "zero"
+        self.r_eta = intrinsic_reward(cfg["ars_reward"], size, q_net, zero_output).to(device)
         if self.learned:
             self.critic = GridCNN(size, size, 1).to(device)
             self.eta_optimizer = adam(self.r_eta.parameters(), cfg["ars_learning_rate"])

@@ -24,7 +24,7 @@ past each multiple) one point per tag, with Stable-Baselines3's names where it h
 * ``time/fps``: environment steps per second of training since the previous point, and
   ``time/updates_per_s``: gradient steps per second, both on the run's training clock
   (``wall.total``, which leaves the greedy evaluations out); the gradient steps are the learner's
-  schedule (`clars.learner.Clock.updates_due`: one per ``train_frequency`` environment steps from
+  schedule (`clars.training.learner.Clock.updates_due`: one per ``train_frequency`` environment steps from
   ``learning_starts`` on), since a metrics line does not count them;
 * ``ars/w_r_in``, ``ars/r_spread``, ``ars/w_r_spread``: for ARS runs, the last 100 episodes'
   means of the shaping term and of r_η's spread over the actions (alone and times w), where the
@@ -95,7 +95,7 @@ class Curves:
         self.previous = None  # (env_steps, training seconds) at the last point
 
     def add(self, record: dict):
-        """One metrics line (a dict, as `clars.common.episode_record` makes it; not changed)."""
+        """One metrics line (a dict, as `clars.training.rundir.episode_record` makes it; not changed)."""
         for key, window in self.recent.items():
             if record.get(key) is not None:
                 window.append(float(record[key]))
@@ -135,7 +135,7 @@ class Curves:
 
     def updates(self, env_steps: int) -> int:
         """Gradient steps done by ``env_steps`` environment steps, by the learner's schedule."""
-        from clars.learner import Clock
+        from clars.training.learner import Clock
 
         clock = Clock(self.cfg)
         clock.env_steps = env_steps
@@ -151,9 +151,9 @@ class Curves:
 @contextlib.contextmanager
 def live(out: str | Path, cfg: dict, every: int = EVERY):
     """Within the block, every metrics line a run logs into ``out`` also goes to TensorBoard
-    (`clars.common.LOG_HOOKS`). A resumed run first writes the lines its checkpoint kept, so its
+    (`clars.training.rundir.LOG_HOOKS`). A resumed run first writes the lines its checkpoint kept, so its
     files are those of an uninterrupted run. Reads the records only: the run is unchanged."""
-    from clars.common import LOG_HOOKS
+    from clars.training.rundir import LOG_HOOKS
 
     writer_class(), check_every(every)  # a missing extra or a bad spacing fails before training, not after
     state = {}

@@ -11,9 +11,9 @@ from collections.abc import Callable
 
 import numpy as np
 
-from clars.common import Stage, rewards_of
-from clars.env import TaskSampler
-from clars.evaluate import run_greedy
+from clars.envs.gridpath import TaskSampler
+from clars.training.greedy import run_greedy
+from clars.training.setup import Stage, rewards_of
 
 
 class Curriculum:

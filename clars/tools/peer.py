@@ -1,4 +1,4 @@
-"""Stable-Baselines3 DQN set up as our peer, for ``clars bench --peer`` (`clars.bench.run_peer`).
+"""Stable-Baselines3 DQN set up as our peer, for ``clars bench --peer`` (`clars.tools.bench.run_peer`).
 
 SB3 trains our network: `GridCNNExtractor` is our GridCNN's layers as SB3's features extractor, and
 with ``net_arch=[]`` SB3's Q head is GridCNN's last layer. It sees the `OneHotPlanes` observation of
@@ -22,10 +22,10 @@ from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
-from clars.common import training_device
-from clars.env import OneHotPlanes
+from clars.envs.gridpath import CHANNEL_CODES, OneHotPlanes
 from clars.errors import ClarsError
-from clars.nets import CHANNEL_CODES, GridCNN
+from clars.training.nets import GridCNN
+from clars.training.setup import training_device
 
 # What still differs between the two, because SB3 has no option for it.
 DIFFERENCES = (

@@ -17,7 +17,7 @@ that description, not [13]'s exact formula:
 * r_h lies in [−1, 0.5], so the per-step shaping is at most w in magnitude, like ARS's w · r_in.
   A collision leaves the agent in place, so its step gets no progress term.
 
-Config keys: ``iddqn_weight`` (w); everything else is DQN's (``clars.dqn``).
+Config keys: ``iddqn_weight`` (w); everything else is DQN's (``clars.algos.dqn``).
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clars import dqn
+from clars.algos import dqn
 
 
 def manhattan(cells: np.ndarray, goal: np.ndarray) -> np.ndarray:

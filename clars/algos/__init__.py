@@ -1,5 +1,9 @@
-"""The paper's methods, in the order of its tables: the one list the CLI, the benchmark and the
-pipeline read. Imports nothing heavy (Snakemake loads it on every invocation)."""
+"""The methods: the registry (the paper's methods in the order of its tables, the reference
+methods, each method's config keys), the one list the CLI, the benchmark and the pipeline read,
+and one module per method (``clars.algos.<method>``, each with its ``train``). This file imports
+nothing heavy: Snakemake loads it on every invocation."""
+
+import importlib
 
 METHODS = {"dqn": "DQN", "iddqn": "IDDQN", "eppe_dqn": "EPPE-DQN", "count_dqn": "Count-based DQN",
            "clars_dqn": "CLARS-DQN"}
@@ -21,7 +25,7 @@ PIPELINE_KEYS = ("seeds", "reference_methods", "sensitivity_weights", "eval_layo
 # ARS (tests/test_training.py checks that the other keys change nothing).
 PART_KEYS = {
     "ars": ("ars_weight", "ars_learning_rate", "critic_learning_rate", "ars_update_every", "ars_window", "tau_min",
-            "ars_reward", "ars_after_exploration"),
+            "ars_reward", "ars_reward_init", "ars_after_exploration"),
     "per": ("per_alpha", "per_beta_start", "per_eps"),
     "cl": ("curriculum_stages", "curriculum_eval_every", "curriculum_eval_tasks", "curriculum_threshold",
            "curriculum_restart_exploration"),
@@ -29,7 +33,8 @@ PART_KEYS = {
 
 # Keys added after runs that are still pinned were trained, with the value that reproduces what
 # those runs did without them: a summary that lacks such a key was trained with that value.
-ADDED_KEYS = {"ars_reward": "network", "ars_after_exploration": False, "curriculum_restart_exploration": False}
+ADDED_KEYS = {"ars_reward": "network", "ars_after_exploration": False, "curriculum_restart_exploration": False,
+              "td_loss": "squared", "ars_reward_init": "zero"}
 OWN_KEYS = {
     "iddqn": ("iddqn_weight",),
     "eppe_dqn": ("eppe_weight", "eppe_adapt_every", "eppe_adapt_rate"),
@@ -37,6 +42,11 @@ OWN_KEYS = {
     "clars_dqn": tuple(key for part in CLARS_PARTS for key in PART_KEYS[part]),
     "her_dqn": ("her_strategy", "her_k", "her_reward", "her_collisions"),
 }
+
+
+def module(method: str):
+    """``clars.algos.<method>``, the module whose ``train`` runs ``method``."""
+    return importlib.import_module(f"clars.algos.{method}")
 
 
 def keys_not_read(method: str, off=()) -> set[str]:

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from clars.common import Stage, Timers, rewards_of, versions
-from clars.evaluate import run_greedy, scores
-from clars.mapfile import read_tasks, tasks_path
-from clars.nets import parameter_bytes
+from clars.envs.mapfile import read_tasks, tasks_path
+from clars.training.greedy import run_greedy, scores
+from clars.training.nets import parameter_bytes
+from clars.training.setup import Stage, rewards_of
+from clars.training.timing import Timers, versions
 
 
 def greedy_on_fixed_tasks(q_net, stage: Stage, cfg: dict, n_tasks: int):

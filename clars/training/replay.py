@@ -10,7 +10,7 @@ field         dtype      shape    meaning
 map_id        int8       ()       which map (index into the run's list of maps)
 agent         int16      (2,)     agent (row, col) before the step
 goal          int16      (2,)     goal (row, col)
-action        int8       ()       action taken (clars.env.MOVES index)
+action        int8       ()       action taken (clars.envs.gridpath.MOVES index)
 reward        float32    ()       reward the learner trains on
 next_agent    int16      (2,)     agent (row, col) after the step
 done          bool       ()       episode ended by termination (not truncation)
@@ -31,9 +31,10 @@ generator is part of the buffer's state: ``state_dict()`` records it and ``load_
 restores it in place, so a restored buffer draws exactly the samples the original would have
 drawn. Give each buffer its own generator (e.g. spawned from the run's seed sequence).
 
-``state_dict()`` returns a flat ``dict[str, np.ndarray | int | float]``: the arrays use only
-dtypes torch can hold (bool, int8, int16, int64, float32, float64), so a checkpoint made of
-``torch.from_numpy`` tensors loads with ``torch.load(..., weights_only=True)``.
+``state_dict()`` returns a flat ``dict[str, np.ndarray | int | str]``: the arrays use only
+dtypes torch can hold (bool, int8, int16, int64, float32, float64) and the generator's state is
+JSON text (`clars.training.setup.rng_state`, as the run's own generator is kept), so a checkpoint
+made of ``torch.from_numpy`` tensors loads with ``torch.load(..., weights_only=True)``.
 
 Errors from calling the API wrongly (bad shapes, missing fields, a state dict from another
 configuration) raise ``ValueError``; the caller that knows the checkpoint file name can re-raise
@@ -46,6 +47,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from clars.training.setup import rng_state, set_rng_state
+
 #: The fields every transition has: name -> (dtype, per-transition shape).
 CORE_FIELDS: dict[str, tuple[type, tuple[int, ...]]] = {
     "map_id": (np.int8, ()),
@@ -57,50 +60,11 @@ CORE_FIELDS: dict[str, tuple[type, tuple[int, ...]]] = {
     "done": (np.bool_, ()),
 }
 
-# Bit generators whose state we can write as integers. Both have the same state layout
-# (a 128-bit state and a 128-bit increment); the first element of the saved array says which.
-_BIT_GENERATORS = ("PCG64", "PCG64DXSM")
-_LIMBS = 4  # a 128-bit integer as four 32-bit limbs, each fits an int64 without sign tricks
-
-
 def _check_rng(rng: np.random.Generator) -> None:
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
-    kind = rng.bit_generator.state["bit_generator"]
-    if kind not in _BIT_GENERATORS:
-        # Checked up front so the problem shows at construction, not at the first checkpoint.
-        raise TypeError(f"rng bit generator must be one of {_BIT_GENERATORS} (checkpointable), got {kind}")
-
-
-def _rng_to_array(rng: np.random.Generator) -> np.ndarray:
-    """Encode a PCG64-family generator state as an int64 array (torch-friendly, no strings)."""
-    st = rng.bit_generator.state
-    limbs = [
-        (value >> (32 * k)) & 0xFFFFFFFF for value in (st["state"]["state"], st["state"]["inc"]) for k in range(_LIMBS)
-    ]
-    return np.array([_BIT_GENERATORS.index(st["bit_generator"]), *limbs, st["has_uint32"], st["uinteger"]], np.int64)
-
-
-def _rng_from_array(rng: np.random.Generator, arr: np.ndarray) -> None:
-    """Restore ``rng`` in place from :func:`_rng_to_array` output."""
-    a = [int(v) for v in np.asarray(arr).reshape(-1)]
-    if len(a) != 2 * _LIMBS + 3:
-        raise ValueError(f"rng_state: expected {2 * _LIMBS + 3} integers, got {len(a)}")
-    if not 0 <= a[0] < len(_BIT_GENERATORS):
-        raise ValueError(f"rng_state: unknown bit generator code {a[0]}")
-    kind = _BIT_GENERATORS[a[0]]
-    if kind != rng.bit_generator.state["bit_generator"]:
-        raise ValueError(f"rng_state: saved from a {kind} generator, this buffer has a different one")
-
-    def join(limbs: list[int]) -> int:
-        return sum(v << (32 * k) for k, v in enumerate(limbs))
-
-    rng.bit_generator.state = {
-        "bit_generator": kind,
-        "state": {"state": join(a[1 : 1 + _LIMBS]), "inc": join(a[1 + _LIMBS : 1 + 2 * _LIMBS])},
-        "has_uint32": a[-2],
-        "uinteger": a[-1],
-    }
+    # Checked up front so the problem shows at construction, not at the first checkpoint.
+    rng_state(rng)
 
 
 def _check_batch_size(batch_size: int, size: int) -> None:
@@ -193,7 +157,7 @@ class ReplayBuffer:
             "capacity": self.capacity,
             "pos": self._pos,
             "size": self._size,
-            "rng_state": _rng_to_array(self.rng),
+            "rng_state": rng_state(self.rng),
         }
         for name, arr in self._data.items():
             d[f"data.{name}"] = arr[: self._size].copy()  # copy: the caller may keep it past later adds
@@ -215,7 +179,7 @@ class ReplayBuffer:
             if arrays[name].shape != (size, *shape):
                 got, want = arrays[name].shape, (size, *shape)
                 raise ValueError(f"load_state_dict: data.{name} has shape {got}, expected {want}")
-        _rng_from_array(self.rng, d["rng_state"])
+        set_rng_state(self.rng, d["rng_state"])
         for name, arr in self._data.items():
             arr[:size] = arrays[name]
             arr[size:] = 0
