@@ -20,6 +20,7 @@ epsilon_start: 1.0
 epsilon_end: 0.05
 exploration_fraction: 0.2
 max_grad_norm: 10.0
+td_loss: squared
 device: cpu
 checkpoint_every: 20000
 final_eval_tasks: 300
@@ -33,6 +34,7 @@ ars_update_every: 8
 ars_window: 4096
 tau_min: 0.05
 ars_reward: network
+ars_reward_init: zero
 ars_after_exploration: false
 per_alpha: 0.6
 per_beta_start: 0.4
