@@ -68,7 +68,7 @@ def test_the_logged_spread_is_the_std_over_actions_of_a_known_reward(seed):
     episode = Episode(map_id=0, goal=np.zeros(2), agent=np.zeros((n, 2)), action=np.zeros(n, np.int64),
                       reward=np.zeros(n, np.float32), next_agent=np.zeros((n, 2)), terminated=False, success=False,
                       extras={"r_in": np.zeros(n, np.float32), "r_spread": logged})
-    log = ars.log(episode)
+    log = ars.after_episode(episode, learner=None)
     assert log["r_spread"] == pytest.approx(logged.mean(), abs=1e-6)
     assert log["w_r_spread"] == pytest.approx(cfg["ars_weight"] * logged.mean(), abs=1e-6)
 

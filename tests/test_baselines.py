@@ -16,6 +16,7 @@ from clars.envs.gridpath import Rewards, _transition
 from clars.envs.mapfile import load_map
 from clars.io import METRICS, metrics_lines
 from clars.training.collect import Episode
+from clars.training.learner import QLearner
 from clars.training.rundir import to_numpy, to_tensors
 
 WALLED = np.zeros((4, 4), bool)
@@ -95,7 +96,7 @@ def test_count_bonus_falls_with_visits_and_persists_across_episodes():
     np.testing.assert_allclose(again, beta / np.sqrt([3, 4, 4]), rtol=1e-6)
     other_goal = shaping.reward(episode(back_and_forth, [3, 2, 3], goal=(3, 0)))  # another state
     np.testing.assert_allclose(other_goal, beta / np.sqrt([1, 2, 2]), rtol=1e-6)
-    assert shaping.counts.sum() == 12 and shaping.after_episode(None) == {"count_states_seen": 4}
+    assert shaping.counts.sum() == 12 and shaping.after_episode(None, None) == {"count_states_seen": 4}
 
 
 def test_count_bonus_of_a_collision_counts_the_state_again():
@@ -151,11 +152,12 @@ def test_eppe_correlations():
 
 
 def test_eppe_weights_move_toward_the_correlated_component():
+    learner = QLearner(load_config(overrides=["grid_size=7"]), "cpu")
     blank = np.zeros((7, 7), bool)
     shaping = eppe_dqn.AdaptiveComponents(stage(blank), EPPE)
     for k in range(1, 5):  # k steps right toward (3,6) in open space, extrinsic return k: only progress varies
         path = [(3, c) for c in range(1, k + 2)]
-        log = shaping.after_episode(episode(path, [3] * k, goal=(3, 6), reward=[1.0] * k))
+        log = shaping.after_episode(episode(path, [3] * k, goal=(3, 6), reward=[1.0] * k), learner)
     e = np.exp(EPPE["eppe_adapt_rate"])
     np.testing.assert_allclose(shaping.weights, 0.3 * np.array([e, 1, 1]) / (e + 2))
     assert shaping.weights.sum() == pytest.approx(0.3)
@@ -166,21 +168,24 @@ def test_eppe_weights_move_toward_the_correlated_component():
 @pytest.mark.parametrize("successes, factor", [(0, 1.0), (2, 0.55), (4, 0.1)])
 def test_eppe_learning_rate_falls_with_success_within_bounds(successes, factor):
     shaping = eppe_dqn.AdaptiveComponents(stage(WALLED), EPPE)
+    learner = QLearner(load_config(overrides=[f"grid_size={WALLED.shape[0]}"]), "cpu")
     for i in range(4):
-        shaping.after_episode(episode([(0, 0), (0, 1)], [3], goal=(0, 1), success=i < successes))
+        shaping.after_episode(episode([(0, 0), (0, 1)], [3], goal=(0, 1), success=i < successes), learner)
     assert shaping.lr == pytest.approx(EPPE["learning_rate"] * factor)
-    assert shaping.learning_rate() == shaping.lr  # the rate the training loop gives the Q-network's optimizer
+    # the rate the Q-network's optimizer now steps with
+    assert {group["lr"] for group in learner.optimizer.param_groups} == {shaping.lr}
 
 
 def test_eppe_state_survives_a_checkpoint():
     shaping = eppe_dqn.AdaptiveComponents(stage(WALLED), EPPE)
     eps = [episode([(0, 0), (0, 1), (1, 1)][: n + 1], [3, 1][:n], goal=(3, 3), reward=[n] * n) for n in (1, 2, 1, 2, 2)]
+    learner = QLearner(load_config(overrides=[f"grid_size={WALLED.shape[0]}"]), "cpu")
     for ep in eps:
-        shaping.after_episode(ep)
+        shaping.after_episode(ep, learner)
     restored = eppe_dqn.AdaptiveComponents(stage(WALLED), EPPE)
     restored.load_state_dict(checkpointed(shaping.state_dict()))
     for ep in eps:
-        assert restored.after_episode(ep) == shaping.after_episode(ep)
+        assert restored.after_episode(ep, learner) == shaping.after_episode(ep, learner)
         assert restored.reward(ep).tolist() == shaping.reward(ep).tolist()
 
 
@@ -231,10 +236,10 @@ def test_resume_reproduces_an_uninterrupted_run(method, shaping, tmp_path):
     class Crashing(shaping):
         """Stops the run at the first episode that ends after its first checkpoint."""
 
-        def after_episode(self, episode):
+        def after_episode(self, episode, learner):
             if (tmp_path / "resumed" / "checkpoint.pt").exists():
                 raise Interrupted
-            return super().after_episode(episode)
+            return super().after_episode(episode, learner)
 
     with pytest.raises(Interrupted):
         dqn.train(cfg, 0, tmp_path / "resumed", shaping=Crashing)

@@ -85,6 +85,7 @@ from clars.training.replay import PrioritizedReplayBuffer, UniformReplay
 from clars.training.rewards import STORED_AS, intrinsic_reward, spread
 from clars.training.rundir import Latest, RunDir, check_finite, episode_record
 from clars.training.setup import load_stages, seeded, training_device
+from clars.training.shaping import RewardTerm
 from clars.training.summary import final_summary, progress_eval
 from clars.training.timing import Timers
 
@@ -130,11 +131,13 @@ def behaviour_centred(r_values: torch.Tensor, q_values: torch.Tensor, actions: t
     return taken - (policy * r_values).sum(1)
 
 
-class ARS:
+class ARS(RewardTerm):
     """Adaptive reward shaping: the intrinsic reward r (``ars_reward``: clars.training.rewards), its critic
-    V, their optimizers and updates. With ``ars_after_exploration`` the shaping and (13)'s steps
-    wait until ε first reaches its floor (ExploRS switches its learned reward on late); V learns
-    from the start."""
+    V, their optimizers and updates, through the hooks every reward term has (`RewardTerm`): r_in
+    is computed while acting and stored beside r_ex, added when a batch is sampled (equation (3)),
+    and η and V learn after the Q-network's steps. With ``ars_after_exploration`` the shaping and
+    (13)'s steps wait until ε first reaches its floor (ExploRS switches its learned reward on late);
+    V learns from the start."""
 
     fields = ("r_in", "g_ex")  # stored per transition
 
@@ -165,14 +168,15 @@ class ARS:
         """What an episode adds to its transitions: r_in, summed over n steps like r_ex, and G_ex."""
         return {"summed": {"r_in": ep.extras["r_in"]}, "g_ex": returns_to_go(ep.reward, self.cfg["gamma"])}
 
-    def shaped(self, ep) -> np.ndarray:
+    def logged(self, ep, reward) -> np.ndarray:
+        """r_ex + w·r_in per step: what the Q-target trains on (the stored reward is r_ex)."""
         return ep.reward + self.weight * ep.extras["r_in"]
 
     def shape(self, batch: dict):
         """Equation (3): the Q-target's reward is r_ex + w·r_in."""
         batch["reward"] = batch["reward"] + self.weight * batch["r_in"]
 
-    def update(self, buffer, obstacles, q_net, clock: Clock, timers: Timers, losses: dict, out: Path):
+    def after_update(self, buffer, obstacles, q_net, clock: Clock, timers: Timers, losses: dict, out: Path):
         """One step of (13) on η, then one of (16) on V, on recent transitions (the oracle learns nothing)."""
         if not self.learned or clock.grad_steps % self.cfg["ars_update_every"] != 0:
             return
@@ -189,7 +193,7 @@ class ARS:
             gradient_step(self.critic_optimizer, loss_v, self.cfg["max_grad_norm"])
         losses["loss_critic"] = check_finite(loss_v.item(), "loss_critic", clock.episode, out)
 
-    def log(self, ep) -> dict:
+    def after_episode(self, ep, learner) -> dict:
         """w·r_in's mean over the episode (zero by the centring, up to ε's share) and r's spread
         over the actions at the episode's states (r_spread, and w times it: the shaping's size,
         to read against the step penalty λ3)."""
@@ -198,40 +202,17 @@ class ARS:
                 "r_spread": round(r_spread, 6), "w_r_spread": round(self.weight * r_spread * self.on, 6)}
 
     def nets(self) -> dict:
-        """The networks a finished run keeps (the oracle has no weights of its own)."""
-        return {STORED_AS[self.cfg["ars_reward"]]: self.r_eta, "critic": self.critic} if self.learned else {}
+        """The networks ARS trains (the oracle has no weights of its own)."""
+        return {**self.model(), "critic": self.critic} if self.learned else {}
+
+    def model(self) -> dict:
+        """The learned r, which a finished run's model keeps for the figures and replays (V is not needed)."""
+        return {STORED_AS[self.cfg["ars_reward"]]: self.r_eta} if self.learned else {}
 
     def parts(self) -> dict:
         if not self.learned:
             return {}
         return {**self.nets(), "eta_optimizer": self.eta_optimizer, "critic_optimizer": self.critic_optimizer}
-
-
-class NoARS:
-    """The no-ARS ablation: the extrinsic reward alone."""
-
-    fields, acting = (), Extras()
-
-    def stored(self, ep) -> dict:
-        return {}
-
-    def shaped(self, ep) -> np.ndarray:
-        return ep.reward
-
-    def shape(self, batch: dict):
-        """The reward is r_ex as stored."""
-
-    def update(self, *args):
-        """Nothing to learn."""
-
-    def log(self, ep) -> dict:
-        return {}
-
-    def nets(self) -> dict:
-        return {}
-
-    def parts(self) -> dict:
-        return {}
 
 
 def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches: Switches = Switches()) -> dict:
@@ -243,7 +224,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
 
     learner = QLearner(cfg, device)
     clock, timers, losses = Clock(cfg), Timers(), Latest(loss_q=None, loss_eta=None, loss_critic=None)
-    ars = ARS(cfg, device, learner.q_net, clock) if switches.ars else NoARS()
+    ars = ARS(cfg, device, learner.q_net, clock) if switches.ars else RewardTerm()  # no-ARS: r_ex alone
     fields = ("discount", *ars.fields)
     if switches.per:
         buffer = PrioritizedReplayBuffer(cfg["buffer_size"], rng.spawn(1)[0], cfg["per_alpha"], cfg["per_eps"], fields)
@@ -263,12 +244,13 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
         clock.env_steps += cfg["n_envs"]
         run.progress.update(cfg["n_envs"])
         for ep in finished:
-            buffer.add(ep.transitions(ep.reward, cfg["gamma"], cfg["n_step"], **ars.stored(ep)))
+            reward = ep.reward + ars.reward(ep)  # r_ex: w·r_in joins it when a batch is sampled (ars.shape)
+            buffer.add(ep.transitions(reward, cfg["gamma"], cfg["n_step"], **ars.stored(ep)))
             clock.episode += 1
             # Algorithm 1, lines 6-12: evaluate, and move to the next map when the threshold is met.
-            extra = ars.log(ep) | curriculum.after_episode(clock)
+            extra = ars.after_episode(ep, learner) | curriculum.after_episode(clock)
             extra |= progress_eval(learner.q_net, train_map, cfg, clock, timers)
-            run.log(episode_record(clock, stages[ep.map_id], ep, ars.shaped(ep), losses, timers, **extra))
+            run.log(episode_record(clock, stages[ep.map_id], ep, ars.logged(ep, reward), losses, timers, **extra))
         if curriculum.stage is not collector.stage:
             collector.set_stage(curriculum.index)
             if cfg["curriculum_restart_exploration"]:  # explore the new map from ε = epsilon_start again
@@ -285,7 +267,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                 loss, td = learner.update(batch, clock, weights)
             buffer.update_priorities(index, td.cpu().numpy())
             losses["loss_q"] = check_finite(loss.item(), "loss_q", clock.episode, run.out)
-            ars.update(buffer, collector.obstacles, learner.q_net, clock, timers, losses, run.out)
+            ars.after_update(buffer, collector.obstacles, learner.q_net, clock, timers, losses, run.out)
 
         if clock.passed("checkpoint", cfg["checkpoint_every"]) and not clock.done:
             run.save_checkpoint(parts, rng, cfg)
@@ -294,5 +276,5 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
                             nets={"q": learner.q_net, "target": learner.target_net, **ars.nets()}, clock=clock,
                             stage_changes=curriculum.changes,
                             switches={part: getattr(switches, part) for part in CLARS_PARTS})
-    run.finish({"q": learner.q_net, **{k: v for k, v in ars.nets().items() if k != "critic"}}, summary)
+    run.finish({"q": learner.q_net, **ars.model()}, summary)
     return summary

@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from clars.algos import dqn
+from clars.training.shaping import RewardTerm
 
 
 def running_occurrence(keys: np.ndarray) -> np.ndarray:
@@ -43,7 +44,7 @@ def running_occurrence(keys: np.ndarray) -> np.ndarray:
     return out
 
 
-class CountBonus:
+class CountBonus(RewardTerm):
     """The shaping of Count-based DQN: β / √N(s') from an exact table of (agent, goal) visit counts."""
 
     name = "count_dqn"
@@ -63,11 +64,11 @@ class CountBonus:
         np.add.at(self.counts, (agent, goal), 1)
         return (self.beta / np.sqrt(visits[1:])).astype(np.float32)  # the bonus of step t is for s_{t+1}
 
-    def after_episode(self, episode) -> dict:
+    def after_episode(self, episode, learner) -> dict:
         return {"count_states_seen": int(np.count_nonzero(self.counts))}
 
-    def learning_rate(self) -> float | None:
-        return None  # the Q-network's learning rate stays as configured
+    def parts(self) -> dict:
+        return {"shaping": self}  # the visit counts
 
     def state_dict(self) -> dict:
         return {"counts": self.counts.copy()}

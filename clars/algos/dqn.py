@@ -8,8 +8,9 @@ of loss (15), ``(R + γ^n max_a' Q(s', a'; θ⁻) − Q(s, a; θ))²``, every ``
 environment steps, with the target network θ⁻ copied from θ every ``target_update_steps``
 gradient steps (`clars.training.learner`).
 
-The reward-shaping baselines (IDDQN, Count-based DQN, EPPE-DQN) are this loop with a ``shaping``
-object that adds their term to the reward of each stored transition; DQN with hindsight experience
+The reward-shaping baselines (IDDQN, Count-based DQN, EPPE-DQN) are this loop with a ``shaping``,
+a `clars.training.shaping.RewardTerm` (the protocol every method's reward term follows, ARS's
+too) that adds their term to the reward of each stored transition; DQN with hindsight experience
 replay (``her_dqn``) is this loop with a ``relabelling`` object that stores more transitions made
 from each finished episode.
 """
@@ -26,35 +27,9 @@ from clars.training.learner import Clock, QLearner
 from clars.training.replay import ReplayBuffer
 from clars.training.rundir import Latest, RunDir, check_finite, episode_record
 from clars.training.setup import load_stages, seeded, training_device
+from clars.training.shaping import RewardTerm
 from clars.training.summary import final_summary, progress_eval
 from clars.training.timing import Timers
-
-
-class NoShaping:
-    """Plain DQN trains on the extrinsic reward alone. The interface of every shaping:
-    ``reward(episode)`` is added to the extrinsic reward of each stored step, ``after_episode``
-    may adapt the shaping (or the learning rate it returns) and returns values for the log."""
-
-    name = "dqn"
-
-    def __init__(self, stage, cfg: dict):
-        """Shapings see the training map and the config; plain DQN needs neither."""
-
-    def reward(self, episode) -> np.ndarray:
-        return np.zeros(len(episode), np.float32)
-
-    def after_episode(self, episode) -> dict:
-        return {}
-
-    def learning_rate(self) -> float | None:
-        """The Q-network's learning rate from now on, or None to leave it as it is."""
-        return None
-
-    def state_dict(self) -> dict:
-        return {}
-
-    def load_state_dict(self, state: dict):
-        """Nothing to restore: plain DQN has no shaping state."""
 
 
 class NoRelabelling:
@@ -74,16 +49,16 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
           relabelling: type = None) -> dict:
     rng = seeded(seed)
     stages = load_stages([cfg["train_map"]], cfg["grid_size"])
-    shaping = (shaping or NoShaping)(stages[0], cfg)
+    shaping = (shaping or RewardTerm)(stages[0], cfg)
     relabelling = (relabelling or NoRelabelling)(stages[0], cfg, rng)
     device = training_device(cfg)
 
     learner = QLearner(cfg, device)
-    buffer = ReplayBuffer(cfg["buffer_size"], rng.spawn(1)[0], ("discount",))
-    collector = Collector(stages, cfg, rng, device=device)
+    buffer = ReplayBuffer(cfg["buffer_size"], rng.spawn(1)[0], ("discount", *shaping.fields))
+    collector = Collector(stages, cfg, rng, shaping.acting, device)
     clock, timers, losses = Clock(cfg), Timers(), Latest(loss_q=None)
     run = RunDir(out, resume, keys_not_read(shaping.name))
-    parts = {**learner.parts(), "buffer": buffer, "collector": collector, "shaping": shaping,
+    parts = {**learner.parts(), **shaping.parts(), "buffer": buffer, "collector": collector,
              "clock": clock, "timers": timers, "losses": losses}
     run.restore(parts, rng, cfg)
     run.start_progress(cfg["total_steps"], clock.env_steps, shaping.name)
@@ -94,26 +69,25 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
         run.progress.update(cfg["n_envs"])
         for ep in finished:
             reward = ep.reward + shaping.reward(ep)
-            buffer.add(ep.transitions(reward, cfg["gamma"], cfg["n_step"]))
+            buffer.add(ep.transitions(reward, cfg["gamma"], cfg["n_step"], **shaping.stored(ep)))
             for more in relabelling.transitions(ep):
                 buffer.add(more)
             clock.episode += 1
-            extra = shaping.after_episode(ep) | progress_eval(learner.q_net, stages[0], cfg, clock, timers)
-            if (lr := shaping.learning_rate()) is not None:
-                for group in learner.optimizer.param_groups:
-                    group["lr"] = lr
-            run.log(episode_record(clock, stages[0], ep, reward, losses, timers, **extra))
+            extra = shaping.after_episode(ep, learner) | progress_eval(learner.q_net, stages[0], cfg, clock, timers)
+            run.log(episode_record(clock, stages[0], ep, shaping.logged(ep, reward), losses, timers, **extra))
 
         for _ in range(clock.updates_due if len(buffer) else 0):
             batch = batch_tensors(buffer.sample(cfg["batch_size"])[1], collector.obstacles)
+            shaping.shape(batch)
             with timers("network"):
                 loss, _ = learner.update(batch, clock)
             losses["loss_q"] = check_finite(loss.item(), "loss_q", clock.episode, run.out)
+            shaping.after_update(buffer, collector.obstacles, learner.q_net, clock, timers, losses, run.out)
 
         if clock.passed("checkpoint", cfg["checkpoint_every"]) and not clock.done:
             run.save_checkpoint(parts, rng, cfg)
 
     summary = final_summary(shaping.name, cfg, seed, learner.q_net, stages[0], timers,
-                            nets={"q": learner.q_net, "target": learner.target_net}, clock=clock)
-    run.finish({"q": learner.q_net}, summary)
+                            nets={"q": learner.q_net, "target": learner.target_net, **shaping.nets()}, clock=clock)
+    run.finish({"q": learner.q_net, **shaping.model()}, summary)
     return summary

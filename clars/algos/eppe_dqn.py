@@ -37,6 +37,7 @@ import numpy as np
 
 from clars.algos import dqn
 from clars.algos.iddqn import crowding, progress
+from clars.training.shaping import RewardTerm
 
 COMPONENTS = ("progress", "safety", "smoothness")
 LR_FLOOR = 0.1  # the learning rate never drops below this fraction of ``learning_rate``
@@ -58,7 +59,7 @@ def correlations(sums: np.ndarray, returns: np.ndarray) -> np.ndarray:
     return np.divide(x.T @ y, scale, out=np.zeros(sums.shape[1]), where=scale > 1e-12)
 
 
-class AdaptiveComponents:
+class AdaptiveComponents(RewardTerm):
     """The shaping of EPPE-DQN: weighted components, re-weighted with the learning rate every
     ``eppe_adapt_every`` episodes."""
 
@@ -83,20 +84,18 @@ class AdaptiveComponents:
     def reward(self, episode) -> np.ndarray:
         return (components(episode, self.crowding) @ self.weights).astype(np.float32)
 
-    def after_episode(self, episode) -> dict:
-        """Record the episode; adapt when the window is full. Logs the weights and learning rate
-        the next episodes use."""
+    def after_episode(self, episode, learner) -> dict:
+        """Record the episode; adapt when the window is full, and give the Q-network's optimizer
+        the learning rate. Logs the weights and learning rate the next episodes use."""
         i = self.filled
         self.sums[i] = components(episode, self.crowding).sum(axis=0)
         self.returns[i], self.success[i] = episode.reward.sum(), episode.success
         self.filled += 1
         if self.filled == self.every:
             self.adapt()
+        learner.set_learning_rate(self.lr)
         record = {f"eppe_w_{name}": round(float(w), 6) for name, w in zip(COMPONENTS, self.weights, strict=True)}
         return record | {"eppe_lr": round(self.lr, 9)}
-
-    def learning_rate(self) -> float:
-        return self.lr
 
     def adapt(self):
         """Shift weight toward the components that correlate with the return; set the learning rate."""
@@ -104,6 +103,9 @@ class AdaptiveComponents:
         self.share = share / share.sum()
         self.lr = self.base_lr * (1 - (1 - LR_FLOOR) * float(self.success.mean()))
         self.filled = 0
+
+    def parts(self) -> dict:
+        return {"shaping": self}  # the weights, the window so far and the learning rate
 
     def state_dict(self) -> dict:
         return {"share": self.share.copy(), "sums": self.sums.copy(), "returns": self.returns.copy(),

@@ -44,9 +44,10 @@ from clars.algos import dqn
 from clars.envs.gridpath import Rewards, _transition
 from clars.training.collect import Episode
 from clars.training.setup import rewards_of
+from clars.training.shaping import RewardTerm
 
 
-class Unshaped(dqn.NoShaping):
+class Unshaped(RewardTerm):
     """HER trains on the extrinsic reward alone, as DQN does; the name marks the run (its summary,
     and the config keys it reads: `clars.algos.OWN_KEYS`)."""
 

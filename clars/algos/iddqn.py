@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from clars.algos import dqn
+from clars.training.shaping import RewardTerm
 
 
 def manhattan(cells: np.ndarray, goal: np.ndarray) -> np.ndarray:
@@ -46,8 +47,9 @@ def progress(episode) -> np.ndarray:
     return (manhattan(episode.agent, episode.goal) - manhattan(episode.next_agent, episode.goal)).astype(np.float32)
 
 
-class Heuristic:
-    """The shaping of IDDQN: ``iddqn_weight`` × r_h on every stored transition."""
+class Heuristic(RewardTerm):
+    """The shaping of IDDQN: ``iddqn_weight`` × r_h on every stored transition (a fixed rule:
+    nothing to adapt or checkpoint; the shaping used is in each log line, return_total − return_ex)."""
 
     name = "iddqn"
 
@@ -59,18 +61,6 @@ class Heuristic:
         near = self.crowding[episode.next_agent[:, 0], episode.next_agent[:, 1]]
         r_h = 0.5 * progress(episode) - 0.5 * near
         return (self.weight * r_h).astype(np.float32)
-
-    def after_episode(self, episode) -> dict:
-        return {}  # the shaping actually used is already in the record: return_total − return_ex
-
-    def learning_rate(self) -> float | None:
-        return None  # the Q-network's learning rate stays as configured
-
-    def state_dict(self) -> dict:
-        return {}  # a fixed rule: nothing to checkpoint
-
-    def load_state_dict(self, state: dict):
-        """Nothing to restore: the heuristic is a fixed rule."""
 
 
 def train(cfg: dict, seed: int, out: str | Path, resume: bool = False) -> dict:

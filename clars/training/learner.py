@@ -154,6 +154,10 @@ class QLearner:
             self.target_net.load_state_dict(self.q_net.state_dict())
         return loss, td
 
+    def set_learning_rate(self, lr: float):
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+
     def parts(self) -> dict:
         """The stateful pieces a checkpoint keeps."""
         return {"q": self.q_net, "target": self.target_net, "optimizer": self.optimizer}
