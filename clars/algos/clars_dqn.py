@@ -264,7 +264,10 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
             weights = None if weights is None else torch.from_numpy(weights).to(device)
             ars.shape(batch)
             with timers("network"):
-                loss, td = learner.update(batch, clock, weights)
+                loss, td = learner.update(batch, weights)
+                clock.grad_steps += 1
+                if clock.grad_steps % cfg["target_update_steps"] == 0:
+                    learner.copy_target()
             buffer.update_priorities(index, td.cpu().numpy())
             losses["loss_q"] = check_finite(loss.item(), "loss_q", clock.episode, run.out)
             ars.after_update(buffer, collector.obstacles, learner.q_net, clock, timers, losses, run.out)

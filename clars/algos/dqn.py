@@ -80,7 +80,10 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: 
             batch = batch_tensors(buffer.sample(cfg["batch_size"])[1], collector.obstacles)
             shaping.shape(batch)
             with timers("network"):
-                loss, _ = learner.update(batch, clock)
+                loss, _ = learner.update(batch)
+                clock.grad_steps += 1
+                if clock.grad_steps % cfg["target_update_steps"] == 0:
+                    learner.copy_target()
             losses["loss_q"] = check_finite(loss.item(), "loss_q", clock.episode, run.out)
             shaping.after_update(buffer, collector.obstacles, learner.q_net, clock, timers, losses, run.out)
 

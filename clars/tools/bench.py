@@ -47,7 +47,7 @@ from clars.errors import ClarsError
 from clars.io import atomic_write, metrics_lines, write_json
 from clars.tools.evaluate import load_policy
 from clars.training.collect import batch_tensors
-from clars.training.learner import Clock, QLearner
+from clars.training.learner import QLearner
 from clars.training.nets import GridCNN, build_labels
 from clars.training.setup import training_device
 from clars.training.timing import cpu_model
@@ -221,17 +221,16 @@ def prebuilt_batches(cfg: dict, device, count: int = 4) -> list[dict]:
     return batches
 
 
-def updates_per_second(learner: QLearner, batches: list[dict], cfg: dict, variant: str, updates: int) -> float:
+def updates_per_second(learner: QLearner, batches: list[dict], variant: str, updates: int) -> float:
     device = next(learner.q_net.parameters()).device
     precision = (torch.autocast(device.type, dtype=torch.bfloat16) if variant == "bf16"
                  else contextlib.nullcontext())
-    clock = Clock(cfg)
     with precision:
         for batch in batches[:2]:  # the first updates allocate the optimizer's state
-            learner.update(batch, clock)
+            learner.update(batch)
         t0 = time.perf_counter()
         for i in range(updates):
-            learner.update(batches[i % len(batches)], clock)
+            learner.update(batches[i % len(batches)])
         if device.type == "cuda":
             torch.cuda.synchronize()  # the clock stops when the queued kernels have run
     return updates / (time.perf_counter() - t0)
@@ -246,12 +245,11 @@ def network_section(cfg: dict, updates: int, repeats: int) -> dict:
     prepared = {}
     for variant, size in cases:
         size_cfg = dict(cfg, grid_size=size)
-        prepared[variant, size] = (variant_learner(variant, size_cfg, device), prebuilt_batches(size_cfg, device),
-                                   size_cfg)
+        prepared[variant, size] = (variant_learner(variant, size_cfg, device), prebuilt_batches(size_cfg, device))
     rates = {case: [] for case in cases}
     for _ in range(repeats):
-        for case, (learner, batches, size_cfg) in prepared.items():
-            rates[case].append(updates_per_second(learner, batches, size_cfg, case[0], updates))
+        for case, (learner, batches) in prepared.items():
+            rates[case].append(updates_per_second(learner, batches, case[0], updates))
     fp32 = rates["fp32", base]
 
     def parameters(case):

@@ -132,9 +132,10 @@ def td_loss(q_net, target_net, batch: dict, double: bool, weights=None, penalty=
 
 
 class QLearner:
-    """The Q-network, its target copy and its optimizer; ``update`` is one gradient step of loss (15)
-    with a hard target copy every ``target_update_steps`` gradient steps. ``network`` builds each of
-    the two networks (the shared CNN unless given: `clars bench` times other variants through it)."""
+    """The Q-network, its target copy and its optimizer: ``update`` is one gradient step of loss
+    (15), ``copy_target`` the hard copy the loops make every ``target_update_steps`` gradient steps.
+    ``network`` builds each of the two networks (the shared CNN unless given: `clars bench` times
+    other variants through it)."""
 
     def __init__(self, cfg: dict, device, network=None):
         size = cfg["grid_size"]
@@ -146,13 +147,15 @@ class QLearner:
         self.optimizer = adam(self.q_net.parameters(), cfg["learning_rate"])
         self.penalty = TD_PENALTIES[cfg["td_loss"]]
 
-    def update(self, batch: dict, clock: Clock, weights=None) -> tuple[float, torch.Tensor]:
+    def update(self, batch: dict, weights=None) -> tuple[float, torch.Tensor]:
+        """One gradient step of loss (15) on ``batch``; returns (loss, TD errors)."""
         loss, td = td_loss(self.q_net, self.target_net, batch, self.cfg["double_dqn"], weights, self.penalty)
         gradient_step(self.optimizer, loss, self.cfg["max_grad_norm"])
-        clock.grad_steps += 1
-        if clock.grad_steps % self.cfg["target_update_steps"] == 0:
-            self.target_net.load_state_dict(self.q_net.state_dict())
         return loss, td
+
+    def copy_target(self):
+        """θ⁻ ← θ: the hard target copy."""
+        self.target_net.load_state_dict(self.q_net.state_dict())
 
     def set_learning_rate(self, lr: float):
         for group in self.optimizer.param_groups:
