@@ -242,6 +242,15 @@ def test_claims_on_designed_results(synthetic):
     assert all(c.quote and c.rows for c in by_claim.values())
 
 
+def test_every_claim_quoted_in_claims_yaml_is_judged_and_no_other(synthetic):
+    root, cfg = synthetic
+    by_claim, _ = found(root, cfg)
+    assert list(by_claim) == list(claims.paper_claims())  # CLAIMS.md's order is the file's
+    for id_, text in claims.paper_claims().items():
+        built = by_claim[id_]
+        assert (built.source, built.title, built.quote) == (text["source"], text["title"], text["quote"])
+
+
 def test_an_unfinished_curriculum_decides_nothing_about_the_final_model(tmp_path):
     cfg = small_config()
     root = make_results(tmp_path / "r", cfg, curriculum_done=False)

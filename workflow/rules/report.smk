@@ -37,6 +37,7 @@ rule tables:
 rule claims:
     input:
         scripts("claims", "paper"),
+        paper_claims="workflow/claims.yaml",  # the paper's sentence of each claim
         config=f"{R}/config.yaml",
         runs=settled(ALL_SUMMARIES + ALL_EVALS + ALL_METRICS),
         benchmarks=settled(TRAIN_BENCHMARKS),  # peak memory of the training jobs (T6-share)

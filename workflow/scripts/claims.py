@@ -7,22 +7,27 @@ measured for it with a 95% t interval (`stats`), and a verdict by rules fixed in
 A *claim* is one assertion of the paper, quoted. It is tested by one or more *rows*, each a single
 statistic oriented so that the paper says where it lies (one row per baseline of "outperforms all
 baselines", one per weight of "degrades at 0.3 or 0.5"); the claim's verdict combines its rows'.
-The paper's numbers are in `paper.PAPER`, the one copy tables.py uses too; the quotes are here.
+The paper's numbers are in `paper.PAPER`, the one copy tables.py uses too; where each claim is made,
+its short title and its sentence are data, `workflow/claims.yaml`; the statistic and rule of each
+row are built here.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import io
 import itertools
 import json
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import stats
+import yaml
 from analysis import FLAT_CHANGE, LATE_FRACTION, Estimate, Results, read_benchmark
 from paper import PAPER
 from pipeline import (
@@ -45,28 +50,6 @@ VERDICTS = (REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE, NOT_TESTED)
 
 MIN_SEEDS = 2  # with one seed a t interval does not exist: no verdict on noise we cannot see
 EQUIVALENCE_MARGIN = 0.1  # δ of "similar" claims, in units of goal_reward (the return of one success)
-# The paper's claims about the method itself that no run here can test: (id, where, the claim in a
-# few words, the paper's sentence, what would be measured, why it is not).
-METHOD_CLAIMS = (
-    ("M-softmax", "§3.1, Appendix A", "the softmax approximation's gradient error is O(ε)",
-     "When using ϵ-greedy action selection with exploration rate ϵ > 0, the softmax policy approximation provides "
-     "an effective gradient estimate for meta-gradient computation.",
-     "‖g_true − ĝ_softmax‖ against ε on run data",
-     "not measured: it needs the gradient of (13) under both policies on stored states at several ε; the runs keep "
-     "neither the gradients nor Q on their states"),
-    ("M-off-policy", "§1, §3.2", "PER makes ARS more stable than on-policy ExploRS",
-     "The original method in [18], however, is on-policy and suffers from low sample efficiency and instability "
-     "due to correlated samples.",
-     "stability of ARS with PER against an on-policy ARS",
-     "no on-policy configuration: the pipeline trains no ExploRS-style agent (and our (13) itself samples recent, "
-     "on-policy transitions, learning.md)"),
-    ("M-coupling", "abstract, §1, §4.1", "ARS reduces reward coupling and expert knowledge",
-     "ARS-DQN, which augments the DQN framework with a learnable intrinsic reward function to reduce reward "
-     "sparsity and dependence on expert knowledge",
-     "reward coupling; dependence on expert knowledge",
-     "not a measurable quantity as stated: the paper defines neither; its testable consequence, robustness to w, "
-     "is F3-robust"),
-)
 # The claims about ARS itself: each says whether ARS was active in the runs it rests on (`ars_activity`).
 ARS_CLAIMS = ("F3-ARS", "F3-robust", "S4.1-wR", "S4.1-rin", "F4a-ARS-most", "F4a-ARS-efficiency", "F4a-ARS-final")
 EQUIVALENCE_LEVEL = 0.90  # two one-sided tests at 5% each: the 90% interval inside the margin
@@ -291,6 +274,21 @@ class Claim:
         """Why the rows that decide nothing decide nothing, each cause once."""
         open_ = [r.cause for r in self.rows if r.verdict in (INCONCLUSIVE, NOT_TESTED) and r.reason]
         return "; ".join(dict.fromkeys(open_))
+
+
+# The paper's side of every claim (where, in a few words, its sentence verbatim), as data.
+PAPER_CLAIMS = Path(__file__).resolve().parents[1] / "claims.yaml"
+
+
+@functools.cache
+def paper_claims() -> dict[str, dict]:
+    return yaml.safe_load(PAPER_CLAIMS.read_text(encoding="utf-8"))
+
+
+def claim(id_: str, part: str, rows: list[Row], note: str = "") -> Claim:
+    """Claim ``id_`` as workflow/claims.yaml quotes it, judged by ``rows`` (a heading ``part`` of CLAIMS.md)."""
+    text = paper_claims()[id_]
+    return Claim(id_, part, text["source"], text["title"], text["quote"], rows, note)
 
 
 # The time units of the cost claims: the paper's (episodes, whose length depends on the policy) and
@@ -639,40 +637,27 @@ class Claims:
         clars = self.main["clars_dqn"]
         shaping = [m for m in BASELINES if m != "dqn"]
         claims = [
-            Claim("T2", part, "§4.1, Table 2", "beats the best baseline on the training map",
-                  "Table 2 indicates that CLARS-DQN outperforms the baseline models in terms of both task success "
-                  "rate and average path length. Compared to the best-performing baseline, CLARS-DQN improves the "
-                  "task success rate and average path length by 2% and 7.4%, respectively.",
+            claim("T2", part,
                   self.versus_best("T2", self.train_map, self.train_map, PAPER["improvement_training"])),
-            Claim("T3", part, "§4.1, Table 3, abstract", "beats the best baseline on the unseen maps",
-                  "Specifically, it improves the task success rate and average path length by 12% and 26%, "
-                  "respectively, compared to the best-performing baseline.",
+            claim("T3", part,
                   self.versus_best("T3", self.unseen, f"the mean of {len(self.unseen)} unseen layouts",
                                    PAPER["improvement_unseen"])),
-            Claim("S4.1-inference", part, "§4.1", "inference time comparable to the baselines",
-                  "In addition, experimental results show that the single-step inference time of CLARS-DQN is "
-                  "comparable to that of the baseline models.", self.inference()),
-            Claim("F2-shaping", part, "§4.1, Figure 2", "every reward-shaping baseline beats DQN",
-                  "All reward shaping methods demonstrate performance improvements over vanilla DQN",
+            claim("S4.1-inference", part, self.inference()),
+            claim("F2-shaping", part,
                   [self.row(f"F2-shaping-{m}", f"final return({LABELS[m]}) − final return(DQN)", "direction",
                             [Reading("", "return", self.difference([self.main[m], self.main["dqn"]], final))],
                             self.gates(final=[self.main[m], self.main["dqn"]])) for m in shaping]),
-            Claim("F2-shaping-efficiency", part, "§4.1, Figure 2", "reward shaping speeds up training over DQN",
-                  "This observation suggests that while manually designed reward shaping functions can enhance the "
-                  "training efficiency and final performance of DRL models, they may be susceptible to local optima.",
+            claim("F2-shaping-efficiency", part,
                   [self.steps_row(f"F2-shaping-efficiency-{m}", f"env steps to greedy SR ≥ {SOLVED_SR:.0%} on "
                                   f"{self.train_map}, DQN − {LABELS[m]}", self.main[m], self.main["dqn"])
                    for m in shaping]),
-            Claim("F2-DQN-poor", part, "§4.1, Figure 2", "standard DQN performs poorly with sparse rewards",
-                  "From the reward curves, it is evident that standard DQN performs poorly in environments with "
-                  "sparse rewards.",
+            claim("F2-DQN-poor", part,
                   [self.not_tested("F2-DQN-poor", f"DQN's final greedy SR on {self.train_map}",
                                    "no level given: \"poorly\" names no success rate or return to test against; "
                                    "DQN against the shaping baselines is F2-shaping",
                                    [Reading("", "pp", self.difference([self.main["dqn"]], self.sr(self.train_map),
                                                                       weights=(1.0,), scale=100.0))])]),
-            Claim("F2-EPPE", part, "§4.1, Figure 2", "EPPE-DQN is the worst shaping baseline, marginally above DQN",
-                  "Among the baselines, EPPE-DQN performs the worst—only marginally better than vanilla DQN.",
+            claim("F2-EPPE", part,
                   [*(self.row(f"F2-EPPE-{m}", f"final return({LABELS[m]}) − final return(EPPE-DQN)", "direction",
                               [Reading("", "return", self.difference([self.main[m], self.main["eppe_dqn"]], final))],
                               self.gates(final=[self.main[m], self.main["eppe_dqn"]]))
@@ -683,21 +668,16 @@ class Claims:
                             self.gates(final=[self.main["eppe_dqn"], self.main["dqn"]],
                                        converged=[self.main["eppe_dqn"], self.main["dqn"]]), (0.0, self.delta))],
                   "\"The baselines\" here are the three reward-shaping ones: the sentence places EPPE-DQN above DQN."),
-            Claim("F2-final", part, "§4.1, Figure 2, abstract", "beats every baseline in final performance",
-                  "In contrast, CLARS-DQN significantly outperforms all baselines in both training efficiency and "
-                  "final performance",
+            claim("F2-final", part,
                   [self.row(f"F2-final-{m}", f"final return(CLARS-DQN) − final return({LABELS[m]})", "direction",
                             [Reading("", "return", self.difference([clars, self.main[m]], final))],
                             self.gates(outcome_of=[clars], final=[clars, self.main[m]])) for m in BASELINES]),
-            Claim("F2-efficiency", part, "§4.1, Figure 2, abstract, §5", "trains more efficiently than every baseline",
-                  "In contrast, CLARS-DQN significantly outperforms all baselines in both training efficiency and "
-                  "final performance",
+            claim("F2-efficiency", part,
                   [self.steps_row(f"F2-efficiency-{m}", f"env steps to greedy SR ≥ {SOLVED_SR:.0%} on "
                                   f"{self.train_map}, {LABELS[m]} − CLARS-DQN (curriculum stages included)",
                                   clars, self.main[m]) for m in BASELINES],
                   "The abstract (\"training efficiency\") and the conclusion (\"sample efficiency\") say the same."),
-            Claim("F2-optimum", part, "§4.1, Figure 2", "converges close to the global optimum",
-                  "converging to a solution close to the global optimum.",
+            claim("F2-optimum", part,
                   [self.row("F2-optimum", f"SPL of CLARS-DQN on {self.train_map}, in the band "
                             f"[{NEAR_OPTIMAL_SPL:g}, 1]", "band",
                             [Reading("", "SPL", self.difference([clars], self.res.eval_metric("spl", self.train_map),
@@ -705,14 +685,10 @@ class Claims:
                             self.gates(outcome_of=[clars], final=[clars]), (NEAR_OPTIMAL_SPL, 1.0))],
                   "SPL (success weighted by shortest/actual path length) is 1 when every task is solved along a "
                   f"shortest path; \"close\" is ours: SPL ≥ {NEAR_OPTIMAL_SPL:g}."),
-            Claim("A-path-quality", part, "abstract, §5", "better path quality than every baseline",
-                  "CLARS-DQN outperforms baseline methods in task success rate, path quality, training efficiency, "
-                  "and hyperparameter robustness.",
+            claim("A-path-quality", part,
                   [row for m in BASELINES for row in self.path_quality_rows(clars, self.main[m])],
                   "Path quality on the training map: APL (a failure counted as max_steps) and SPL."),
-            Claim("T3-magnitude", part, "§4.1, Table 3, abstract", "+12% SR and +26% APL on the unseen maps",
-                  "In unseen environments, the method improves task success rate and average path length by 12% "
-                  "and 26%, respectively, demonstrating strong generalization.",
+            claim("T3-magnitude", part,
                   self.magnitude_rows("T3-magnitude", self.unseen, PAPER["improvement_unseen"]),
                   f"T3 tests the direction; these rows the size, each within a factor {MAGNITUDE_FACTOR:g} of the "
                   "paper's number."),
@@ -774,9 +750,7 @@ class Claims:
         weights = sorted(ars)
         w0, final = weights[0], self.res.final_return()
         return [
-            Claim("F3-IDDQN", part, "§4.1, Figure 3", "IDDQN degrades at w = 0.3 and 0.5",
-                  "In contrast, the IDDQN model exhibited significantly degraded performance when the reward weight "
-                  "was set to 0.3 or 0.5",
+            claim("F3-IDDQN", part,
                   [self.row(f"F3-IDDQN-w{tag(w)}", f"IDDQN at w={tag(w0)} − at w={tag(w)}: final return, and "
                             f"greedy SR on {self.train_map} in percentage points (a significant drop: the 95% interval "
                             "above 0)", "direction",
@@ -787,19 +761,14 @@ class Claims:
                    for w in weights[1:]],
                   "\"Significantly degraded\" read as a drop whose 95% interval excludes 0, in the return the "
                   "paper's Figure 3 plots and in the success rate; both readings must agree."),
-            Claim("F3-ARS", part, "§4.1, Figure 3", "ARS-DQN's converged reward is the same at every w",
-                  "We observed that for DQN with ARS, although the convergence speeds varied when the weight "
-                  "parameter was set to 0.1, 0.3, and 0.5, the maximum cumulative rewards achieved after "
-                  "convergence were similar across all three settings.",
+            claim("F3-ARS", part,
                   [self.equivalence_row(f"F3-ARS-w{tag(a)}-w{tag(b)}", f"final return(ARS-DQN, w={tag(b)}) − final "
                                         f"return(ARS-DQN, w={tag(a)})", ars[b], ars[a], final,
                                         self.gates(final=[ars[a], ars[b]], converged=[ars[a], ars[b]]))
                    for a, b in itertools.combinations(weights, 2)],
                   "\"After convergence\" is the final return (the last smoothing_window episodes), the level the "
                   "curve converged to; its maximum would add the noise's."),
-            Claim("F3-robust", part, "§4.1, Figure 3, abstract, §5", "ARS-DQN is more robust to w than IDDQN",
-                  "indicating that compared to manually designed intrinsic rewards, the adaptive reward exhibits "
-                  "stronger robustness to the weight parameter.",
+            claim("F3-robust", part,
                   [self.row(f"F3-robust-w{tag(w)}", f"IDDQN's drop in final return from w={tag(w0)} to w={tag(w)} "
                             "minus ARS-DQN's", "direction",
                             [Reading("", "return", self.difference([iddqn[w0], iddqn[w], ars[w0], ars[w]], final,
@@ -818,17 +787,12 @@ class Claims:
         product = self.ratio(ars[w_max], ars[w0], abs_w_r_in)
         r_in = self.ratio(ars[w_max], ars[w0], abs_w_r_in, lambda r: r * w0 / w_max)  # |r_in| = |w·r_in| / w
         return [
-            Claim("S4.1-wR", part, "§4.1", "hypothesis: w·R_η stays stable across w",
-                  "This implicit normalization mechanism, consistent with the optimal rewards framework [27], "
-                  "enables the learned intrinsic reward to automatically adjust its magnitude inversely to the weight "
-                  "parameter w, such that the product w · R η remains approximately stable across different w values.",
+            claim("S4.1-wR", part,
                   [self.not_tested("S4.1-wR", f"final |w·r_in|(w={tag(w_max)}) / final |w·r_in|(w={tag(w0)}): 1 if "
                                    f"w·r_in is stable, {w_max / w0:g} if r_in does not adapt",
                                    "a hypothesis: the paper proposes it (\"We hypothesize\") and measures no value",
                                    [Reading("", "ratio", product)])]),
-            Claim("S4.1-rin", part, "§4.1", "the learned r_in has a different magnitude at each w",
-                  "This hypothesis is supported by our observation that learned intrinsic rewards exhibit different "
-                  "magnitudes when trained with different w values",
+            claim("S4.1-rin", part,
                   [self.row("S4.1-rin", f"final |r_in|(w={tag(w_max)}) / final |r_in|(w={tag(w0)}), "
                             "|r_in| = |w·r_in| / w; differs from 1", "differs", [Reading("", "ratio", r_in)],
                             self.gates(), no_difference=1.0)]),
@@ -842,49 +806,29 @@ class Claims:
         band = (overhead / MAGNITUDE_FACTOR, overhead * MAGNITUDE_FACTOR)
         breakdown = PAPER["ars_breakdown"]
         return [
-            Claim("T4-time", part, "§4.2.1, Table 4", "ARS-DQN costs about 25% more time per episode than DQN",
-                  "ARS-DQN requires 11.04 s per 100 episodes compared to 8.83 s for standard DQN. This represents a "
-                  "25.0% overhead per 100 episodes.",
+            claim("T4-time", part,
                   [self.time_ratio_row("T4-time", "dqn", f"training time, ARS-DQN / DQN − 1, %, band "
                                        f"[{band[0]:g}, {band[1]:g}]", "band", overhead, band)], BENCH_NOTE),
-            Claim("T4-baselines", part, "§4.2.1, Table 4", "ARS-DQN's overhead is above every baseline's",
-                  "This overhead is higher than other baseline methods (IDDQN: 1.5%, EPPE-DQN: 3.8%, Count-Based "
-                  "DQN: 6.5%), which is expected as ARS-DQN introduces additional components for adaptive reward "
-                  "learning.",
+            claim("T4-baselines", part,
                   [self.time_ratio_row(f"T4-baselines-{m}", m, f"training time, ARS-DQN / {LABELS[m]} − 1, %",
                                        "direction") for m in BASELINES if m != "dqn"], BENCH_NOTE),
-            Claim("T4-overheads", part, "§4.2.1, Table 4", "the baselines cost 1.5%, 3.8% and 6.5% more than DQN",
-                  "This overhead is higher than other baseline methods (IDDQN: 1.5%, EPPE-DQN: 3.8%, Count-Based "
-                  "DQN: 6.5%)", [self.overhead_row(m) for m in BASELINES if m != "dqn"], BENCH_NOTE),
-            Claim("T4-offset", part, "§4.2.1", "ARS-DQN's faster convergence offsets its per-episode overhead",
-                  "Although the per-episode overhead is 25.0%, ARS-DQN achieves faster convergence (see Section "
-                  "4.1), potentially requiring fewer total episodes to reach the target performance, which may "
-                  "offset the per-episode overhead.", [self.time_to_target_row()],
+            claim("T4-overheads", part, [self.overhead_row(m) for m in BASELINES if m != "dqn"], BENCH_NOTE),
+            claim("T4-offset", part, [self.time_to_target_row()],
                   "Training seconds until the greedy SR first reaches the target: its environment steps times the "
                   "run's own seconds per step (the pipeline's timers, on a shared machine), overhead included."),
-            Claim("T5-split", part, "§4.2.1, Table 5", "ARS-DQN's time: 18.0% ARS, 4.9% DQN, 77.1% other",
-                  "Table 5 shows that the ARS-specific components account for 1.99 s (18.0% of total time) per 100 "
-                  "episodes, while the DQN base components account for 0.54 s (4.9% of total time). The majority of "
-                  "training time (77.1%, 8.51 s) is spent on other operations such as environment interaction, "
-                  "experience replay sampling, and data processing.",
+            claim("T5-split", part,
                   [self.share_row("T5-ARS", "ars", "ARS-specific", breakdown["ars"][1]),
                    self.share_row("T5-DQN", "network", "DQN network", breakdown["network"][1], mapped=False),
                    self.share_row("T5-other", "other", "other", breakdown["other"][1], majority=True, mapped=False)],
                   "ARS-specific: r_η while acting, the meta-gradient and critic updates; DQN network: the Q-network's "
                   "forward passes and updates; other: environment, replay, batches, logging (the timers of `clars "
                   "bench`'s ARS-DQN runs, benchmarks/bench.json, one share per repeat). " + TABLES_TIMING),
-            Claim("T5-absolute", part, "§4.2.1, §4.2.3", "the 2.21 s absolute overhead is minimal",
-                  "The absolute additional time per 100 episodes (2.21 s) is minimal in practice.",
+            claim("T5-absolute", part,
                   [self.absolute_overhead()]),
-            Claim("T6-memory", part, "§4.2.2, Table 6", "ARS-DQN doubles the parameter memory",
-                  "ARS-DQN requires 38.43 MB for network parameters compared to 19.22 MB for standard DQN, "
-                  "representing a 100.0% overhead (doubling the parameter memory). The additional 19.21 MB is used for "
-                  "the intrinsic reward network (9.61 MB) and critic network (9.60 MB).", self.parameter_memory(),
+            claim("T6-memory", part, self.parameter_memory(),
                   "The paper's DQN holds a Q-network and its target, 9.61 MB each; so r_η is one Q-network's size "
                   "and the critic 9.60 / 9.61 of it."),
-            Claim("T6-share", part, "§4.2.3", "the extra parameters are only 4% of total memory",
-                  "The efficiency trade-off is favorable: a 25.0% per-episode time overhead and 100.0% parameter "
-                  "memory overhead (but only 4% of total memory) result in substantial performance improvements.",
+            claim("T6-share", part,
                   [self.memory_share()],
                   "Total memory: the training job's peak resident memory (Snakemake's benchmark max_rss), Python and "
                   "torch included. \"Only 4%\" read as a bound, for the extra parameters and for all of them, not as a "
@@ -1043,53 +987,33 @@ class Claims:
                                   f"{name(ablated)} − CLARS-DQN (curriculum stages included)", full, ablated)
 
         return [
-            Claim("F4a-ARS-most", part, "§4.3, Figure 4a, Table 7", "ARS matters most for final performance",
-                  "As illustrated in Figure 4a, the ARS module has the most significant impact on the model’s final "
-                  "performance. … Among them, ARS plays a decisive role in improving the model’s final performance.",
+            claim("F4a-ARS-most", part,
                   [final_row("F4a-ARS-most-per", no_per, no_ars), final_row("F4a-ARS-most-cl", no_cl, no_ars)],
                   "Removing ARS must cost more final return than removing PER or CL: the final return without ARS is "
                   "the lowest. The second sentence (after Table 7) is about final performance, not generalization."),
-            Claim("F4a-ARS-efficiency", part, "§4.3, Figure 4a", "ARS improves training efficiency",
-                  "With the ARS module, training efficiency is greatly improved",
+            claim("F4a-ARS-efficiency", part,
                   [steps_to_solve("F4a-ARS-efficiency", no_ars)]),
-            Claim("F4a-ARS-final", part, "§4.3, Figure 4a", "with ARS the converged reward is higher",
-                  "and the cumulative reward obtained after convergence is notably higher than that of the model "
-                  "without ARS.", [final_row("F4a-ARS-final", full, no_ars)]),
-            Claim("F4b-PER-final", part, "§4.3, Figure 4b", "PER barely changes final performance",
-                  "Comparing the reward curves in Figure 4b, we observe that the inclusion of the PER module has "
-                  "minimal effect on the model’s final performance after convergence.",
+            claim("F4a-ARS-final", part, [final_row("F4a-ARS-final", full, no_ars)]),
+            claim("F4b-PER-final", part,
                   [self.equivalence_row("F4b-PER-final", "final return, CLARS-DQN − w/o PER", full, no_per, final,
                                         self.gates(outcome_of=[full, no_per], final=[full, no_per],
                                                    converged=[full, no_per]))]),
-            Claim("F4b-PER-stages", part, "§4.3, Figure 4b", "PER speeds up every curriculum stage",
-                  "However, at each stage of curriculum learning, models with the PER module achieve faster cumulative "
-                  "reward growth, indicating that PER positively contributes to training efficiency by prioritizing "
-                  "the selection of more informative samples and enabling the model to optimize its policy more "
-                  "rapidly.",
+            claim("F4b-PER-stages", part,
                   [self.steps_row(f"F4b-PER-stage{k}", f"env steps on stage {k} ({name}) until "
                                   + ("greedy SR ≥ " f"{SOLVED_SR:.0%} on it" if k == len(stages) else
                                      "the curriculum moves on") + ", w/o PER − CLARS-DQN", full, no_per, start_stage=k)
                    for k, name in enumerate(stages, 1)],
                   "Faster growth on a stage read as fewer environment steps on it until it is passed: by the "
                   "curriculum's own test on the first stages, by the efficiency target on the last one."),
-            Claim("F4c-CL", part, "§4.3, Figure 4c", "CL improves training efficiency and final performance",
-                  "As shown in Figure 4c, models that include the CL module exhibit improvements in both training "
-                  "efficiency and performance. The reward curves converge more quickly, and the final cumulative "
-                  "rewards are higher compared to models without CL.",
+            claim("F4c-CL", part,
                   [steps_to_solve("F4c-CL-efficiency", no_cl), final_row("F4c-CL-final", full, no_cl)],
                   "Efficiency counts every environment step, the curriculum's easier stages included, until the "
                   "training map is solved: the cost of the stages is part of CL's cost."),
-            Claim("T7-generalization", part, "§4.3, Table 7", "ARS and CL both improve generalization",
-                  "The results indicate that both ARS and CL significantly enhance the model’s generalization "
-                  "performance.", [*unseen_rows("T7-ARS", no_ars), *unseen_rows("T7-CL", no_cl)]),
-            Claim("T7-PER", part, "§4.3, Table 7", "PER helps generalization modestly",
-                  "During training, the PER module improves training efficiency and contributes modestly to enhancing "
-                  "generalization capability.", unseen_rows("T7-PER", no_per),
+            claim("T7-generalization", part, [*unseen_rows("T7-ARS", no_ars), *unseen_rows("T7-CL", no_cl)]),
+            claim("T7-PER", part, unseen_rows("T7-PER", no_per),
                   "Tested: the direction of the generalization half; \"improves training efficiency\" is "
                   "F4b-PER-stages and A-PER."),
-            Claim("A-PER", "Abstract", "abstract, §3.2", "PER improves sample efficiency and stability",
-                  "Training also incorporates Prioritized Experience Replay (PER) to improve sample efficiency and "
-                  "training stability.",
+            claim("A-PER", "Abstract",
                   [steps_to_solve("A-PER-efficiency", no_per), self.stability_row(full, no_per)],
                   "Stability: the standard deviation of the greedy SR on the training map over the evaluations of "
                   "the second half of a run (lower is more stable)."),
@@ -1123,10 +1047,11 @@ class Claims:
         return claims_
 
     def method_claims(self) -> list[Claim]:
-        """What the paper says of the method itself, which these runs cannot test; each says why."""
+        """What the paper says of the method itself, which these runs cannot test: the entries of
+        workflow/claims.yaml with what would be measured and why it is not (``not_tested``)."""
         part = "§1, §3 The method's own claims (not testable by these runs)"
-        return [Claim(id_, part, source, title, quote, [self.not_tested(id_, statistic, reason)])
-                for id_, source, title, quote, statistic, reason in METHOD_CLAIMS]
+        return [claim(id_, part, [self.not_tested(id_, text["statistic"], text["not_tested"])])
+                for id_, text in paper_claims().items() if "not_tested" in text]
 
     def ars_activity(self) -> str:
         """Whether ARS did anything in the runs an ARS claim rests on: w times r_η's spread over the
