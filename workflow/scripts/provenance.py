@@ -7,7 +7,7 @@
 A commit here is the code's version: the latest commit that changed the code in question, and
 whether the working tree differs from it there. Training code is ``clars/`` and ``maps/`` (the
 config a run trained with is in its summary.json); derivation code, which turns the per-run files
-into tables, figures and CLAIMS.md, is ``workflow/scripts/``. The train rule stamps each run
+into tables, figures and CLAIMS.md, is ``workflow/scripts/`` and ``workflow/claims.yaml``. The train rule stamps each run
 folder with its training code's version just before training starts (``trained_at.json``);
 PROVENANCE.json copies those stamps, and adds the derivation code's version, the SHA-256 of the
 effective config, the installed versions of the pinned packages, the machines the runs report in
@@ -32,7 +32,7 @@ from pipeline import TRAINED_AT, all_runs, read_yaml
 from clars.io import write_json
 
 TRAINING_CODE = ("clars", "maps")
-DERIVATION_CODE = ("workflow/scripts",)
+DERIVATION_CODE = ("workflow/scripts", "workflow/claims.yaml")  # claims.yaml: the sentences CLAIMS.md quotes
 PACKAGES = ("clars", "torch", "gymnasium", "numpy", "snakemake", "matplotlib", "rerun-sdk", "safetensors", "PyYAML",
             "jsonschema", "tqdm")
 
