@@ -7,8 +7,9 @@
 A commit here is the code's version: the latest commit that changed the code in question, and
 whether the working tree differs from it there. Training code is ``clars/`` and ``maps/`` (the
 config a run trained with is in its summary.json); derivation code, which turns the per-run files
-into tables, figures and CLAIMS.md, is ``workflow/scripts/`` and ``workflow/claims.yaml``. The train rule stamps each run
-folder with its training code's version just before training starts (``trained_at.json``);
+into tables, figures and CLAIMS.md, is ``workflow/scripts/`` and ``workflow/claims.yaml``. The
+train rule stamps each run folder with its training code's version just before training starts
+(``trained_at.json``);
 PROVENANCE.json copies those stamps, and adds the derivation code's version, the SHA-256 of the
 effective config, the installed versions of the pinned packages, the machines the runs report in
 their summaries, and the wall time of every job from Snakemake's benchmark files.
