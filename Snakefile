@@ -6,6 +6,7 @@ figures and a verdict on each of its claims.
     snakemake -n                                           # what is left to do
     snakemake --workflow-profile workflow/profiles/smoke   # a few minutes, into build/smoke/
     snakemake --cores 1 verify                             # re-derive tables and claims, diff them
+    snakemake --cores 2 study                              # the learning study's runs (learning.md)
 
 The data flow and the layout of results/ are in README.md; the rules are in workflow/rules/.
 """
@@ -54,6 +55,7 @@ wildcard_constraints:
 include: "workflow/rules/train.smk"
 include: "workflow/rules/evaluate.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/study.smk"
 
 
 rule all:

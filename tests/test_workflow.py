@@ -726,6 +726,19 @@ def test_dry_run_of_the_default_dag(tmp_path):
     assert "fig_greedy_success" in pipeline.FIGURES and counts["provenance"] == 1
 
 
+def test_the_learning_study_is_snakemake_jobs_one_per_setting_and_seed():
+    import learning_study
+
+    out = snakemake("-n", "-F", "-p", "study")
+    assert out.returncode == 0, out.stderr
+    text = out.stdout + out.stderr
+    assert job_counts(text)["study_train"] == sum(len(s.seeds) for s in learning_study.SETTINGS)
+    huber = learning_study.SETTING["blank_huber_100k"]
+    line = next(ln for ln in text.splitlines() if "--out build/study/blank_huber_100k/seed1 " in ln)
+    assert f"clars train {learning_study.train_args(huber, 1)} > build/study/blank_huber_100k/seed1.log" in line
+    assert "--set td_loss=huber" in line and "--resume --threads 1" in line
+
+
 def test_smoke_profile_trains_on_its_own_config(tmp_path):
     out = snakemake("-n", "-F", "-p", "--workflow-profile", "workflow/profiles/smoke")
     assert out.returncode == 0, out.stderr

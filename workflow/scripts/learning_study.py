@@ -3,11 +3,13 @@
 5×5 and 8×8 rooms made for cheap probes, never on the five unseen layouts; greedy success rate against
 environment steps and against wall seconds.
 
-    python workflow/scripts/learning_study.py train [SETTING ...] [--jobs 2]  # missing runs, into build/study/
-    python workflow/scripts/learning_study.py report                          # results/benchmarks/learning.*
+    snakemake --cores 2 study                                   # every missing run, into build/study/
+    snakemake --cores 2 build/study/SETTING/seed0/summary.json  # one run
+    python workflow/scripts/learning_study.py report            # results/benchmarks/learning.*
 
-Training is `clars train` with one torch thread per job, resumable; the report reads only the
-runs' own files (summary.json, metrics.jsonl.gz). Wall seconds are the runs' training timers, on
+Training is the Snakemake rules of workflow/rules/study.smk: one `clars train` job per setting and
+seed (`train_args`), one torch thread each, resumable; the report reads only the runs' own files
+(summary.json, metrics.jsonl.gz). Wall seconds are the runs' training timers, on
 whatever else the machine was doing: compare them within one study, not across machines.
 """
 
@@ -15,9 +17,8 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
+import shlex
 import sys
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -154,6 +155,8 @@ SETTINGS = [
     Setting("fishbone_clars_final_500k", "the decisive run's budget (probe)", "clars_dqn",
             ("total_steps=500000", *FINAL_ARS), seeds=(0, 1)),
 ]
+SETTING = {s.name: s for s in SETTINGS}
+PROBE_MAPS = [str(p) for m in (TOY, ROOM) for p in (m, m.with_suffix(".tasks.csv"))]
 
 
 def run_dir(setting: Setting, seed: int) -> Path:
@@ -172,29 +175,10 @@ def write_probe_maps():
             write_map(path, blocked)
 
 
-def train_one(setting: Setting, seed: int) -> str:
-    out = run_dir(setting, seed)
-    if (out / "summary.json").exists():
-        return f"{out}: done"
-    out.parent.mkdir(parents=True, exist_ok=True)
-    command = ["clars", "train", setting.method, *setting.run.flags, "--seed", str(seed), "--out", str(out),
-               "--resume", "--threads", "1", *[arg for s in setting.sets for arg in ("--set", s)]]
-    with open(out.parent / f"seed{seed}.log", "w") as log:
-        code = subprocess.call(command, stdout=log, stderr=subprocess.STDOUT)
-    return f"{out}: {'trained' if code == 0 else f'failed (exit {code}, see the log beside it)'}"
-
-
-def train(names: list[str], jobs: int, seeds: list[int] | None = None):
-    write_probe_maps()
-    chosen = [s for s in SETTINGS if not names or s.name in names]
-    unknown = set(names) - {s.name for s in SETTINGS}
-    if unknown:
-        sys.exit(f"learning_study.py: unknown setting(s) {', '.join(sorted(unknown))}")
-    with ThreadPoolExecutor(jobs) as pool:
-        pairs = [(s, seed) for seed in sorted({k for s in chosen for k in s.seeds}) for s in chosen
-                 if seed in s.seeds and (seeds is None or seed in seeds)]  # seed by seed: comparisons fill in evenly
-        for line in pool.map(lambda pair: train_one(*pair), pairs):
-            print(line, flush=True)
+def train_args(setting: Setting, seed: int) -> str:
+    """``clars train``'s arguments for one run of ``setting`` (study.smk's rule study_train)."""
+    return shlex.join([setting.method, *setting.run.flags, "--seed", str(seed), "--out", str(run_dir(setting, seed)),
+                       "--resume", "--threads", "1", *[arg for s in setting.sets for arg in ("--set", s)]])
 
 
 # ---- report: each finished run is kept as one small JSON file under results/benchmarks/learning/
@@ -454,15 +438,12 @@ def report(out: Path):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     sub = parser.add_subparsers(dest="command", required=True)
-    t = sub.add_parser("train", help="train the settings' missing runs")
-    t.add_argument("names", nargs="*", help="settings to train (default: all)")
-    t.add_argument("--jobs", type=int, default=2)
-    t.add_argument("--seeds", type=int, nargs="*", help="only these seeds (default: each setting's own)")
+    sub.add_parser("maps", help="write the probe maps the toy and room settings train on (build/study/maps/)")
     r = sub.add_parser("report", help="keep the finished runs' figures; write learning.md's table, learning.png/pdf")
     r.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
-    if args.command == "train":
-        train(args.names, args.jobs, args.seeds)
+    if args.command == "maps":
+        write_probe_maps()
     else:
         report(args.out)
 
