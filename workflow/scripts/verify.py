@@ -85,19 +85,34 @@ def bench_block(bench: dict) -> str:
             f"{greedy['clars_dqn']['ratio_to_dqn']['median']:.2f}× that.")
 
 
+def peer_block(peer: dict) -> str:
+    """The pinned peer check (peer.json) in the README's words."""
+    s, ours, sb3, ratio = peer["settings"], peer["ours"], peer["sb3"], peer["time_ratio"]
+
+    def span(x):
+        return f"{x['min']:.3f}–{x['max']:.3f}"
+
+    return (f"Pinned in [`results/benchmarks/peer.md`](results/benchmarks/peer.md) ({s['steps']} steps on {s['map']}, "
+            f"seeds {', '.join(map(str, s['seeds']))}): final greedy success {span(sb3['final_success_rate'])} for "
+            f"SB3 and {span(ours['final_success_rate'])} for ours; ours takes {ratio['min']:.2f}–{ratio['max']:.2f}× "
+            f"SB3's time to reach {s['threshold']} ({ratio['n']} of {len(s['seeds'])} seeds reached it in both).")
+
+
 def readme_blocks(results: Path) -> dict[str, str]:
     """What the README shows between its markers, by block name, as generated from ``results``:
     CLAIMS.md's count of verdicts (on the first screen), the pinned Tables 2 and 3, CLAIMS.md's
     table of each configuration at a glance (where its curriculum got, its per-seed final success,
-    whether its curve flattened and by how much it still moved), and the pinned benchmark's numbers."""
+    whether its curve flattened and by how much it still moved), and the pinned benchmark's and peer
+    check's numbers."""
     claims_md = (results / "CLAIMS.md").read_text().splitlines()
     counts = next(line for line in claims_md if line.startswith("**"))
     tables = "\n\n".join((results / "tables" / f"{name}.md").read_text().strip() for name in README_TABLES)
     start = next(i for i, line in enumerate(claims_md) if line.startswith("| configuration | run |"))
     end = next((i for i in range(start, len(claims_md)) if not claims_md[i].startswith("|")), len(claims_md))
-    bench = json.loads((results / "benchmarks" / "bench.json").read_text(encoding="utf-8"))
+    bench, peer = (json.loads((results / "benchmarks" / f"{name}.json").read_text(encoding="utf-8"))
+                   for name in ("bench", "peer"))
     return {"verdict": f"{counts} Claim by claim: [`results/CLAIMS.md`](results/CLAIMS.md).", "tables": tables,
-            "runs": "\n".join(claims_md[start:end]), "bench": bench_block(bench)}
+            "runs": "\n".join(claims_md[start:end]), "bench": bench_block(bench), "peer": peer_block(peer)}
 
 
 def markers(name: str) -> tuple[str, str]:
