@@ -242,6 +242,17 @@ def test_claims_on_designed_results(synthetic):
     assert all(c.quote and c.rows for c in by_claim.values())
 
 
+def test_the_first_lines_say_what_the_runs_reached(synthetic):
+    root, cfg = synthetic
+    built = claims.Claims(Results(root, cfg))
+    res, runs = built.res, pipeline.all_runs(cfg).values()
+    plain = [res.eval(r.id, s, "fishbone")["success_rate"] for r in runs if not r.has_curriculum for s in res.seeds]
+    text = claims.outcome(built)
+    assert text.startswith("What the runs reached: on fishbone")
+    assert f"without a curriculum end at {min(plain):.2f}–{max(plain):.2f} greedy success" in text
+    assert "reached fishbone on 9 of 9 runs" in text and "5 unseen layouts" in text
+
+
 def test_every_claim_quoted_in_claims_yaml_is_judged_and_no_other(synthetic):
     root, cfg = synthetic
     by_claim, _ = found(root, cfg)

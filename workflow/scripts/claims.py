@@ -1189,6 +1189,34 @@ def evidence_limits(claims_: Claims) -> str:
     return f"{len(res.seeds)} seeds per configuration; {flat}. {claims_.ars_activity()}"
 
 
+def outcome(claims_: Claims) -> str:
+    """The first lines' summary of what the runs reached: final greedy success on the training map
+    without and with a curriculum (seed by seed), where the curriculum got, and the unseen layouts."""
+    res, train_map = claims_.res, claims_.train_map
+    runs = list(all_runs(claims_.cfg).values())
+
+    def final(group):
+        values = [res.eval(run.id, s, train_map)["success_rate"] for run in group for s in res.seeds]
+        return f"{min(values):.2f}–{max(values):.2f}"
+
+    curriculum = [run for run in runs if run.has_curriculum]
+    plain = [run for run in runs if not run.has_curriculum]
+    n_tasks = res.eval(runs[0].id, res.seeds[0], train_map)["n_tasks"]
+    parts = [f"on {train_map} ({n_tasks} fixed tasks) the configurations without a curriculum end at "
+             f"{final(plain)} greedy success (seed by seed)" if plain else ""]
+    if curriculum:
+        reached = sum(claims_.reached_train_map(run, s) for run in curriculum for s in res.seeds)
+        parts.append(f"those with it (CLARS-DQN and its ablations) at {final(curriculum)}, the curriculum having "
+                     f"reached {train_map} on {reached} of {len(curriculum) * len(res.seeds)} runs")
+    text = "; ".join(p for p in parts if p)
+    if claims_.unseen:
+        means = [np.mean([res.eval(run.id, s, layout)["success_rate"] for s in res.seeds for layout in claims_.unseen])
+                 for run in runs]
+        text += (f". On the {len(claims_.unseen)} unseen layouts each configuration's mean greedy success is "
+                 f"{min(means):.0%}–{max(means):.0%}")
+    return f"What the runs reached: {text}."
+
+
 def _anchor(heading: str) -> str:
     """GitHub's anchor of a Markdown heading: lower case, punctuation dropped, spaces as hyphens."""
     return "".join(ch for ch in heading.lower().replace(" ", "-") if ch.isalnum() or ch in "-_")
@@ -1204,6 +1232,7 @@ def claims_markdown(claims: list[Claim], claims_: Claims) -> str:
         f"Seeds per configuration: {len(res.seeds)} ({', '.join(map(str, res.seeds))}); "
         f"{cfg['total_steps']:,} environment steps per run (total_steps).", "",
         f"What limits this evidence: {evidence_limits(claims_)}", "",
+        outcome(claims_), "",
         f"**{len(claims)} claims, tested by {len(rows(claims))} rows: {counts[REPRODUCED]} reproduced, "
         f"{counts[NOT_REPRODUCED]} not reproduced, {counts[INCONCLUSIVE]} inconclusive, {counts[NOT_TESTED]} not "
         "tested** at this number of seeds.", "",

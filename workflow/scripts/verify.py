@@ -106,13 +106,15 @@ def readme_blocks(results: Path) -> dict[str, str]:
     check's numbers."""
     claims_md = (results / "CLAIMS.md").read_text().splitlines()
     counts = next(line for line in claims_md if line.startswith("**"))
+    reached = next(line for line in claims_md if line.startswith("What the runs reached:"))
     tables = "\n\n".join((results / "tables" / f"{name}.md").read_text().strip() for name in README_TABLES)
     start = next(i for i, line in enumerate(claims_md) if line.startswith("| configuration | run |"))
     end = next((i for i in range(start, len(claims_md)) if not claims_md[i].startswith("|")), len(claims_md))
     bench, peer = (json.loads((results / "benchmarks" / f"{name}.json").read_text(encoding="utf-8"))
                    for name in ("bench", "peer"))
     return {"verdict": f"{counts} Claim by claim: [`results/CLAIMS.md`](results/CLAIMS.md).", "tables": tables,
-            "runs": "\n".join(claims_md[start:end]), "bench": bench_block(bench), "peer": peer_block(peer)}
+            "runs": "\n".join(claims_md[start:end]), "reached": reached, "bench": bench_block(bench),
+            "peer": peer_block(peer)}
 
 
 def markers(name: str) -> tuple[str, str]:
