@@ -60,6 +60,7 @@ CORE_FIELDS: dict[str, tuple[type, tuple[int, ...]]] = {
     "done": (np.bool_, ()),
 }
 
+
 def _check_rng(rng: np.random.Generator) -> None:
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
