@@ -58,12 +58,12 @@ from pathlib import Path
 
 import numpy as np
 
+from clars.config import REPO_ROOT
 from clars.envs import mapfile, oracle
 
 DEFAULT_SIZE = 16
 N_TASKS = 300  # tasks per layout in maps/<layout>.tasks.csv
 TASK_SEED = 2026  # task set of layout i is drawn from np.random.default_rng([TASK_SEED, i])
-REPO_ROOT = Path(__file__).resolve().parents[2]
 FIGURE_PATH = REPO_ROOT / "paper_figures" / "layouts.png"
 
 

@@ -370,7 +370,7 @@ def first_reaching(evaluations: list[dict], threshold: float) -> dict | None:
 
 def train_ours(cfg: dict, seed: int, out: Path) -> dict:
     """Our DQN, evaluated by its own loop: the progress evaluations of its metrics (off its timers)
-    and the final evaluation of its summary, both through `clars.tools.evaluate.run_greedy`."""
+    and the final evaluation of its summary, both through `clars.training.greedy.run_greedy`."""
     summary = dqn.train(cfg, seed, out)
     lines = [json.loads(line) for line in metrics_lines(out)]
     return {"env_steps": summary["env_steps"], "gradient_steps": summary["gradient_steps"],

@@ -23,12 +23,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from analysis import FLAT_CHANGE, LATE_FRACTION, late_slope
 from pipeline import Run, training_config
 
 from clars.algos import ADDED_KEYS
-from clars.config import load_config
 from clars.io import atomic_write, metrics_lines
+
+# Snakemake imports this file on every invocation (workflow/rules/study.smk reads SETTINGS and
+# train_args), so what only the report needs (analysis and its scipy, the config's schema
+# validation) is imported where the report uses it.
 
 RUNS = Path("build/study")
 OUT = Path("results/benchmarks")
@@ -253,6 +255,8 @@ def collect(out: Path):
             if not (run / "summary.json").exists():
                 continue
             summary = json.loads((run / "summary.json").read_text())
+            from clars.config import load_config
+
             expected = load_config(overrides=list(setting.sets))
             read = set(training_config(expected, setting.run)) - {"device"}  # the device changes no result
             changed = sorted(k for k in read if summary["config"].get(k, ADDED_KEYS.get(k)) != expected[k])
@@ -321,6 +325,8 @@ def report_table(runs: dict[str, list[dict]]) -> list[str]:
 
 def convergence_table(runs: dict[str, list[dict]]) -> list[str]:
     """Per setting of two seeds or more on a 16×16 map: the convergence criterion (analysis.late_slope)."""
+    from analysis import FLAT_CHANGE, LATE_FRACTION, late_slope
+
     rows = [f"| setting | seeds | env steps | greedy SR's change over the last {LATE_FRACTION:.0%} [95% interval] "
             f"| evaluations | verdict (flat: inside ±{FLAT_CHANGE}) |", "| --- | ---: | ---: | ---: | ---: | --- |"]
     for name, group in runs.items():

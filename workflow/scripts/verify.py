@@ -165,8 +165,9 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--results", required=True, help="results folder to check")
     parser.add_argument("--tmp", required=True, help="scratch folder for the re-derived files (emptied first)")
-    parser.add_argument("--readme", default=None, help="also check this README's copies of the verdict count, "
-                        "Tables 2 and 3 and the configurations' table")
+    parser.add_argument("--readme", default=None, help="also check this README's generated blocks (readme_blocks: "
+                        "the verdict count, what the runs reached, Tables 2 and 3, the configurations' table, "
+                        "the benchmark and the peer check)")
     parser.add_argument("--fix-readme", action="store_true", help="rewrite that copy from the pinned tables")
     args = parser.parse_args(argv)
     problems = verify(args.results, args.tmp)
