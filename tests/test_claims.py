@@ -100,7 +100,7 @@ def test_verdict_differs_and_exact_and_combine():
 
 # Per-configuration quality in [0, 1]: the final greedy success rate, and how fast the curves rise.
 QUALITY = {"dqn": 0.3, "iddqn": 0.6, "eppe_dqn": 0.4, "count_dqn": 0.5, "clars_dqn": 0.9,
-           "clars_dqn_no_ars": 0.35, "clars_dqn_no_per": 0.88}
+           "clars_dqn_no_ars": 0.35, "clars_dqn_no_per": 0.88, "her_dqn": 0.95}
 EPISODE_STEPS = 20  # env steps per synthetic episode
 STAGE_ENDS = {"clars_dqn": (0.10, 0.20), "clars_dqn_no_per": (0.15, 0.30), "clars_dqn_no_ars": (0.3, 0.6)}
 
@@ -251,6 +251,29 @@ def test_the_first_lines_say_what_the_runs_reached(synthetic):
     assert text.startswith("What the runs reached: on fishbone")
     assert f"without a curriculum end at {min(plain):.2f}–{max(plain):.2f} greedy success" in text
     assert "reached fishbone on 9 of 9 runs" in text and "5 unseen layouts" in text
+
+
+def test_a_reference_method_is_said_apart_and_judges_nothing(tmp_path):
+    cfg = small_config(reference_methods=["her_dqn"])
+    root = make_results(tmp_path / "r", cfg)
+    built = claims.Claims(Results(root, cfg))
+    res = built.res
+
+    def span(run_id):
+        values = [res.eval(run_id, s, "fishbone")["success_rate"] for s in res.seeds]
+        return f"{min(values):.2f}–{max(values):.2f}"
+
+    text = claims.outcome(built)
+    # HER (0.95, the best) is not among the paper's configurations, whose best without a curriculum is 0.8
+    plain = [res.eval(r.id, s, "fishbone")["success_rate"] for r in claims.judged_runs(cfg) if not r.has_curriculum
+             for s in res.seeds]
+    assert max(plain) < 0.85 and f"without a curriculum end at {min(plain):.2f}–{max(plain):.2f}" in text
+    assert (f"DQN + HER (not in the paper), a reference that judges no claim, ends at {span('her_dqn')} on fishbone, "
+            f"against DQN's {span('dqn')} and CLARS-DQN's {span('clars_dqn')}; on the unseen layouts its mean is "
+            in text)
+    assert "of 12 configurations" in claims.evidence_limits(built)
+    # and the claims are those of the same results without it
+    assert found(root, cfg)[1].keys() == found(make_results(tmp_path / "p", small_config()), small_config())[1].keys()
 
 
 def test_every_claim_quoted_in_claims_yaml_is_judged_and_no_other(synthetic):

@@ -27,6 +27,7 @@ import claims  # noqa: E402
 import figures  # noqa: E402
 import pipeline  # noqa: E402
 import provenance  # noqa: E402
+import quoted  # noqa: E402
 import stats  # noqa: E402
 import tables  # noqa: E402
 import verify  # noqa: E402
@@ -360,6 +361,32 @@ def test_the_readmes_generated_blocks_are_those_of_the_pinned_results(tmp_path):
     readme.write_text(readme.read_text(encoding="utf-8").replace("µs for DQN", "µs for IDDQN"), encoding="utf-8")
     assert verify.readme_problems(readme, REPO / "results", fix=False) == [
         f"{readme}: its bench block differs from {REPO / 'results'}; run verify.py with --fix-readme"]
+
+
+def test_learning_md_quotes_its_records_per_seed_values(tmp_path):
+    """Every "a / b / c" group in learning.md's prose is its sources' per-seed values; a changed digit,
+    or the seeds in another order, is found."""
+    bench = REPO / "results" / "benchmarks"
+    assert quoted.learning_problems(bench / "learning.md") == []
+    copy_ = tmp_path / "benchmarks"
+    copy_.mkdir()
+    (copy_ / "learning").symlink_to(bench / "learning")
+    (copy_ / "peer.json").symlink_to(bench / "peer.json")
+    text = (bench / "learning.md").read_text(encoding="utf-8")
+    for right, wrong in [("0.987 / 0.947", "0.987 / 0.974"), ("80016 / 68000 / 80000", "80000 / 68000 / 80016"),
+                         ("57% / 67%", "57% / 76%")]:
+        assert right in text
+        (copy_ / "learning.md").write_text(text.replace(right, wrong, 1), encoding="utf-8")
+        problems = quoted.learning_problems(copy_ / "learning.md")
+        assert len(problems) == 1 and f"'{wrong}' is no study record's" in problems[0], problems
+
+
+def test_a_quoted_number_agrees_at_the_precision_it_shows():
+    assert quoted.quotes(["0.917", "0.900"], [0.9166, 0.9003, 0.5])  # seeds 0 and 1 of three
+    assert quoted.quotes(["0.900", "0.5"], [0.9166, 0.9003, 0.5])  # seeds 1 and 2
+    assert not quoted.quotes(["0.92", "0.90"], [0.9166, 0.9053])
+    assert quoted.quotes(["57%", "67%"], [0.57, 0.668]) and not quoted.quotes(["57%"], [0.58])
+    assert not quoted.quotes(["1", "2", "3"], [1.0, 2.0])  # more seeds quoted than there are
 
 
 # ---- figures (the curves need only metrics and summaries) ------------------------------------------

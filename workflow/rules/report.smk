@@ -104,7 +104,8 @@ rule verify:
     params:
         results=R,
         tmp=VERIFY_DIR,
-        readme="--readme README.md" if R == "results" else "",  # the README shows the pinned tables
+        # the README shows the pinned tables, and learning.md quotes the study's records beside them
+        readme="--readme README.md --learning results/benchmarks/learning.md" if R == "results" else "",
     log:
         VERIFY_LOG,
     shell:

@@ -34,10 +34,12 @@ from pipeline import (
     ABLATION_LABELS,
     BASELINES,
     LABELS,
+    Run,
     ablation_runs,
     all_runs,
     ars_dqn_main,
     main_runs,
+    reference_runs,
     sensitivity_runs,
     unseen_layouts,
 )
@@ -1178,10 +1180,16 @@ def why(claim: Claim) -> str:
     return claim.causes
 
 
+def judged_runs(cfg: dict) -> list[Run]:
+    """The configurations the paper's claims are judged by: every one but the reference methods."""
+    references = reference_runs(cfg)
+    return [run for run in all_runs(cfg).values() if run.id not in references]
+
+
 def evidence_limits(claims_: Claims) -> str:
     """The first lines' caveat: the budget's seeds, which curves flattened, whether ARS did anything."""
     res = claims_.res
-    runs = all_runs(claims_.cfg).values()
+    runs = judged_runs(claims_.cfg)
     verdicts = {run.id: res.late_slope(run.id).verdict for run in runs}
     moving = [run_id for run_id, verdict in verdicts.items() if verdict != "flat"]
     flat = f"{len(verdicts) - len(moving)} of {len(verdicts)} configurations have flattened by the end of their runs"
@@ -1191,13 +1199,17 @@ def evidence_limits(claims_: Claims) -> str:
 
 def outcome(claims_: Claims) -> str:
     """The first lines' summary of what the runs reached: final greedy success on the training map
-    without and with a curriculum (seed by seed), where the curriculum got, and the unseen layouts."""
+    without and with a curriculum (seed by seed), where the curriculum got, the unseen layouts, and
+    each reference method (the paper lacks it, so it is said apart and judges nothing)."""
     res, train_map = claims_.res, claims_.train_map
-    runs = list(all_runs(claims_.cfg).values())
+    runs = judged_runs(claims_.cfg)
 
     def final(group):
         values = [res.eval(run.id, s, train_map)["success_rate"] for run in group for s in res.seeds]
         return f"{min(values):.2f}–{max(values):.2f}"
+
+    def unseen_mean(run):
+        return np.mean([res.eval(run.id, s, layout)["success_rate"] for s in res.seeds for layout in claims_.unseen])
 
     curriculum = [run for run in runs if run.has_curriculum]
     plain = [run for run in runs if not run.has_curriculum]
@@ -1210,10 +1222,16 @@ def outcome(claims_: Claims) -> str:
                      f"reached {train_map} on {reached} of {len(curriculum) * len(res.seeds)} runs")
     text = "; ".join(p for p in parts if p)
     if claims_.unseen:
-        means = [np.mean([res.eval(run.id, s, layout)["success_rate"] for s in res.seeds for layout in claims_.unseen])
-                 for run in runs]
+        means = [unseen_mean(run) for run in runs]
         text += (f". On the {len(claims_.unseen)} unseen layouts each configuration's mean greedy success is "
                  f"{min(means):.0%}–{max(means):.0%}")
+    main = claims_.main
+    for method, run in reference_runs(claims_.cfg).items():
+        text += (f". {LABELS[method]}, a reference that judges no claim, ends at {final([run])} on "
+                 f"{train_map}, against {LABELS['dqn']}'s {final([main['dqn']])} and {LABELS['clars_dqn']}'s "
+                 f"{final([main['clars_dqn']])}")
+        if claims_.unseen:
+            text += f"; on the unseen layouts its mean is {unseen_mean(run):.0%}"
     return f"What the runs reached: {text}."
 
 

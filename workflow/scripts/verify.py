@@ -1,8 +1,12 @@
 """Check a results folder: re-derive its tables and CLAIMS.md from its per-run outputs (runs/,
 eval/) into a scratch folder and compare them byte for byte with the ones it holds; also check
-that every run was trained with the folder's config. Exit status 1 on any difference.
+that every run was trained with the folder's config, and optionally that the README's generated
+blocks and learning.md's quoted per-seed numbers are those of their sources. Exit status 1 on any
+difference.
 
     python workflow/scripts/verify.py --results results --tmp build/verify/results
+    python workflow/scripts/verify.py --results results --tmp /tmp/v --readme README.md \
+        --learning results/benchmarks/learning.md
 """
 
 from __future__ import annotations
@@ -17,6 +21,7 @@ from pathlib import Path
 from analysis import Results, ResultsError
 from claims import write_claims
 from pipeline import all_runs, keys_not_read, read_yaml, training_config
+from quoted import learning_problems
 from tables import write_tables
 
 from clars.algos import ADDED_KEYS, BASELINES
@@ -169,10 +174,14 @@ def main(argv=None):
                         "the verdict count, what the runs reached, Tables 2 and 3, the configurations' table, "
                         "the benchmark and the peer check)")
     parser.add_argument("--fix-readme", action="store_true", help="rewrite that copy from the pinned tables")
+    parser.add_argument("--learning", type=Path, help="also check the per-seed numbers this learning.md quotes "
+                        "against the study's records and peer.json beside it (quoted.py)")
     args = parser.parse_args(argv)
     problems = verify(args.results, args.tmp)
     if args.readme:
         problems += readme_problems(Path(args.readme), Path(args.results), args.fix_readme)
+    if args.learning:
+        problems += learning_problems(args.learning)
     for problem in problems:
         print(problem)
     if problems:
