@@ -830,12 +830,17 @@ def test_a_reference_method_is_trained_and_recorded_but_never_judged(tmp_path):
     counts = job_counts(out.stdout + out.stderr)
     assert counts["train"] == (len(pipeline.all_runs(BASE)) + 1) * len(BASE["seeds"])
     assert counts["record"] == 6 * len(BASE["eval_layouts"])
-    # CLAIMS.md judges the paper by its own methods: the same file with HER's runs beside them or without
+    # CLAIMS.md judges the paper by its own methods: the same rows with HER's runs beside them or without;
+    # HER appears only in the first lines' sentence of what the runs reached and as its configuration's row
     with_her, without = make_results(tmp_path / "with", cfg), make_results(tmp_path / "without", small_config())
     for root in (with_her, without):
         claims.write_claims(root, root / "config.yaml", root / "CLAIMS.md", root / "claims.csv")
     assert (with_her / "claims.csv").read_text() == (without / "claims.csv").read_text()
-    assert "HER" not in (with_her / "CLAIMS.md").read_text()
+    lines, lines_without = ((root / "CLAIMS.md").read_text().splitlines() for root in (with_her, without))
+    added, dropped = [li for li in lines if li not in lines_without], [li for li in lines_without if li not in lines]
+    assert [li.startswith("What the runs reached:") for li in dropped] == [True]
+    assert all(li.startswith("What the runs reached:") or " | her_dqn | " in li for li in added), added
+    assert any("DQN + HER (not in the paper), a reference that judges no claim" in li for li in added)
 
 
 # ---- the learning study's reading of a learned r_η -------------------------------------------------

@@ -74,6 +74,8 @@ def sources(benchmarks: Path) -> list[list[float]]:
     found = []
     for setting in sorted(p for p in (benchmarks / "learning").iterdir() if p.is_dir()):
         files = sorted(setting.glob("seed*.json"), key=lambda p: int(p.stem.removeprefix("seed")))
+        if not files:
+            continue
         numbers = [record_numbers(json.loads(p.read_text(encoding="utf-8"))) for p in files]
         found += [v for seed in numbers for v in seed.values() if isinstance(v, list)]
         for name in set.intersection(*(set(n) for n in numbers)):
