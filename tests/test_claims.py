@@ -272,6 +272,11 @@ def test_a_reference_method_is_said_apart_and_judges_nothing(tmp_path):
             f"against DQN's {span('dqn')} and CLARS-DQN's {span('clars_dqn')}; on the unseen layouts its mean is "
             in text)
     assert "of 12 configurations" in claims.evidence_limits(built)
+    for seed in res.seeds:  # every seed the same: one value, not "0.95–0.95"
+        path = root / "eval" / "her_dqn" / f"seed{seed}" / "fishbone.json"
+        path.write_text(json.dumps({**json.loads(path.read_text()), "success_rate": 0.95}))
+    assert "a reference that judges no claim, ends at 0.95 on fishbone," in claims.outcome(
+        claims.Claims(Results(root, cfg)))
     # and the claims are those of the same results without it
     assert found(root, cfg)[1].keys() == found(make_results(tmp_path / "p", small_config()), small_config())[1].keys()
 

@@ -1206,7 +1206,8 @@ def outcome(claims_: Claims) -> str:
 
     def final(group):
         values = [res.eval(run.id, s, train_map)["success_rate"] for run in group for s in res.seeds]
-        return f"{min(values):.2f}–{max(values):.2f}"
+        low, high = f"{min(values):.2f}", f"{max(values):.2f}"
+        return low if low == high else f"{low}–{high}"
 
     def unseen_mean(run):
         return np.mean([res.eval(run.id, s, layout)["success_rate"] for s in res.seeds for layout in claims_.unseen])
