@@ -5,7 +5,7 @@ blocks and learning.md's quoted per-seed numbers are those of their sources. Exi
 difference.
 
     python workflow/scripts/verify.py --results results --tmp build/verify/results
-    python workflow/scripts/verify.py --results results --tmp /tmp/v --readme README.md \
+    python workflow/scripts/verify.py --results results --tmp build/verify/results --readme README.md \
         --learning results/benchmarks/learning.md
 """
 
