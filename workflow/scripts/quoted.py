@@ -78,15 +78,18 @@ def sources(benchmarks: Path) -> list[list[float]]:
             continue
         numbers = [record_numbers(json.loads(p.read_text(encoding="utf-8"))) for p in files]
         found += [v for seed in numbers for v in seed.values() if isinstance(v, list)]
-        for name in set.intersection(*(set(n) for n in numbers)):
-            if all(isinstance(n[name], float) for n in numbers):
-                found.append([n[name] for n in numbers])
+        found += _across_seeds(numbers)
     peer = json.loads((benchmarks / "peer.json").read_text(encoding="utf-8"))
     for side in ("ours", "sb3"):
-        runs = [dict(_leaves(run)) for run in sorted(peer[side]["runs"], key=lambda r: r["seed"])]
-        found += [[run[name] for run in runs] for name in set.intersection(*(set(r) for r in runs))
-                  if all(isinstance(run[name], float) for run in runs)]
+        found += _across_seeds([dict(_leaves(run)) for run in sorted(peer[side]["runs"], key=lambda r: r["seed"])])
     return found
+
+
+def _across_seeds(per_seed: list[dict]) -> list[list[float]]:
+    """Each number that every seed's dict holds, as its values in seed order."""
+    names = set.intersection(*(set(numbers) for numbers in per_seed))
+    return [[numbers[name] for numbers in per_seed] for name in names
+            if all(isinstance(numbers[name], float) for numbers in per_seed)]
 
 
 def _agrees(quoted: str, value: float) -> bool:
