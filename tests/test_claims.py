@@ -430,18 +430,54 @@ def test_a_configuration_still_learning_decides_no_final_level(tmp_path):
     assert by_row["F3-IDDQN-w0.3"].verdict == R  # rows about other configurations are still decided
 
 
-def test_an_undecided_equivalence_says_how_many_seeds_would_decide_it(synthetic):
+def with_moments(group, n: int) -> np.ndarray:
+    """n values with the group's mean and sample standard deviation."""
+    z = np.linspace(-1.0, 1.0, n)
+    return group.mean() + group.std(ddof=1) * z / z.std(ddof=1)
+
+
+def test_an_interval_at_more_seeds_is_that_of_groups_with_the_same_means_and_spreads():
+    a, b = np.array([0.0, 0.1, 0.2]), np.array([0.05, 0.15, 0.0])
+    for n in (3, 5, 12):
+        grown = [with_moments(a, n), with_moments(b, n)]
+        assert np.allclose(stats.linear_combination([a, b], [1.0, -1.0], seeds=n),
+                           stats.linear_combination(grown, [1.0, -1.0]))
+        assert np.allclose(stats.ratio_of_means(a + 1, b + 1, seeds=n), stats.ratio_of_means(*[g + 1 for g in grown]))
+    wide, narrow = (claims.estimate(stats.mean_interval, a).with_seeds(n) for n in (4, 40))
+    assert wide.lo < narrow.lo < narrow.mean < narrow.hi < wide.hi and narrow.mean == pytest.approx(a.mean())
+
+
+def seeds_said(reason: str) -> int | None:
+    """The seed count an undecided row's reason names (None: no number would)."""
+    said = reason.split("at the measured means and spreads ")[1]
+    return None if said.startswith("no number") else int(said.split()[0])
+
+
+def test_an_undecided_row_says_how_many_seeds_would_decide_it(synthetic):
     root, cfg = synthetic
     claims_ = claims.Claims(Results(root, cfg))
     delta = claims_.delta
     a, b = np.array([0.0, 0.1, 0.2]), np.array([0.05, 0.15, 0.0])  # difference ≈ 0.03, spread ~0.1 per seed
-    text = claims_.seeds_to_decide(a, b)
-    n = int(text.split(" seeds")[0].split()[-1])
-    # at n seeds the 90% interval of the same difference and spread fits inside ±δ, at n − 1 it does not
-    half = lambda k: stats.t_quantile(0.95, 2 * (k - 1)) * np.sqrt((a.var(ddof=1) + b.var(ddof=1)) / k)  # noqa: E731
-    gap = abs(a.mean() - b.mean())
-    assert gap + half(n) <= delta < gap + half(n - 1)
-    assert "outside ±δ itself" in claims_.seeds_to_decide(a + 2 * delta, b)
+
+    def interval(n, level=stats.LEVEL):
+        return stats.linear_combination([with_moments(a, n), with_moments(b, n)], [1.0, -1.0], level)
+
+    direction = claims_.row("x", "a − b", "direction", [claims.Reading("", "return", claims.estimate(
+        stats.linear_combination, [a, b], [1.0, -1.0]))])
+    assert direction.verdict == INC and direction.reason.startswith("interval too wide")
+    n = seeds_said(direction.reason)  # the first count whose 95% interval excludes 0
+    assert interval(n)[1] > 0 >= interval(n - 1)[1]
+    # "similar": the 90% interval of the difference inside ±δ at n seeds, not at n − 1
+    for gap, verdict in ((0.0, R), (2 * delta, NR)):  # a difference outside ±δ is decided too, the other way
+        est = claims.estimate(stats.linear_combination, [a, b - gap], [1.0, -1.0], level=claims.EQUIVALENCE_LEVEL)
+        row = claims_.row("x", "a − b", "equivalence", [claims.Reading("", "return", est)], "", (-delta, delta))
+        n = seeds_said(row.reason)
+        assert claims.verdict_within(est.with_seeds(n), -delta, delta, n) == verdict
+        assert claims.verdict_within(est.with_seeds(n - 1), -delta, delta, n - 1) == INC
+    # a mean on the edge itself: no number of seeds decides it
+    even = claims.estimate(stats.linear_combination, [a, a], [1.0, -1.0])
+    row = claims_.row("x", "a − a", "direction", [claims.Reading("", "return", even)])
+    assert seeds_said(row.reason) is None and f"up to {claims.MOST_SEEDS}" in row.reason
 
 
 def test_every_ars_claim_says_whether_ars_was_active(synthetic, tmp_path):

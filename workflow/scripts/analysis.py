@@ -48,7 +48,9 @@ sys.excepthook = _one_line
 class Estimate:
     """A mean over seeds, its interval at ``level``, and the per-seed values it came from.
     ``retake`` gives the same estimate's interval at another level (`at`): CLAIMS.md's family-wise
-    rule widens a row's interval when its claim has several rows."""
+    rule widens a row's interval when its claim has several rows. ``regrow`` gives the interval it
+    would have at another number of seeds with the same means and spreads (`with_seeds`): an
+    undecided row says how many seeds would decide it."""
 
     mean: float
     lo: float
@@ -57,6 +59,7 @@ class Estimate:
     seeds: tuple[int, ...] = ()
     level: float = stats.LEVEL
     retake: Callable[[float], Estimate] | None = field(default=None, compare=False, repr=False)
+    regrow: Callable[[int], Estimate] | None = field(default=None, compare=False, repr=False)
 
     @property
     def n(self) -> int:
@@ -65,6 +68,10 @@ class Estimate:
     def at(self, level: float) -> Estimate:
         """This estimate with its interval at ``level`` (itself, for a value without an interval)."""
         return self if self.retake is None or level == self.level else self.retake(level)
+
+    def with_seeds(self, n: int) -> Estimate | None:
+        """This estimate as ``n`` seeds with the same means and spreads would give it (None if unknown)."""
+        return None if self.regrow is None else self.regrow(n)
 
 
 def mean_ci(values, seeds=(), level: float = stats.LEVEL) -> Estimate:

@@ -61,6 +61,7 @@ MAGNITUDE_FACTOR = 2.0  # a magnitude claim holds within a factor of 2 of the pa
 COMPARABLE_PERCENT = 10.0  # "comparable" times: within ±10% of each other (the paper gives no margin)
 EXACT_TOLERANCE = 0.05  # a deterministic ratio within 5% of the paper's
 COVERAGE_SEEDS = (3, 5, 10)  # seed counts at which CLAIMS.md reports the intervals' measured coverage
+MOST_SEEDS = 100  # an undecided row says how many seeds would decide it, looking this far
 INF = math.inf
 
 
@@ -152,8 +153,7 @@ interval [lo, hi] over seeds (see *Intervals*).
   A magnitude's band is [x/{MAGNITUDE_FACTOR:g}, {MAGNITUDE_FACTOR:g}x] around the paper's number x.
 - **Equivalence** ("A and B are similar"): two one-sided tests at 5% each, i.e. the
   {EQUIVALENCE_LEVEL:.0%} interval of the difference inside a band ±δ around 0, δ = {EQUIVALENCE_MARGIN} ×
-  goal_reward (a tenth of one success's reward); an undecided row says how many seeds per
-  configuration would decide it at the measured difference and spread.
+  goal_reward (a tenth of one success's reward).
 - **Differs** ("A and B differ"): *reproduced* if the interval excludes "no difference"; otherwise
   *inconclusive* (an interval that contains it does not show that they are equal).
 - **Exact** (a deterministic quantity, no interval): *reproduced* if within {EXACT_TOLERANCE:.0%} of the
@@ -184,6 +184,11 @@ A row is *inconclusive*, whatever its interval, when:
    seeds' progress evaluations there, each seed its own intercept) has a 95% interval not inside
    ±{FLAT_CHANGE:g} (`analysis.late_slope`, the criterion learning.md uses too). A level measured
    while a curve still moves is not the level the method converges to.
+
+A row whose interval is too wide to decide it says which way its mean leans, and how many seeds per
+configuration (benchmark repeats, for a benchmark row) would decide it if the means and spreads
+stayed as measured: the fewest, up to {MOST_SEEDS}, at which the interval of every reading would
+reach one verdict. It is a planning figure, not a result: the next seeds' spread will differ.
 
 Where the paper's unit is ambiguous ("improves the success rate by 12%": percentage points or
 relative?) the row has both readings, each with "paper in CI"; the row is decided only if the
@@ -304,13 +309,16 @@ def bench_seconds(run: dict, unit: str, part: str = "total") -> float:
     return per * float(run["wall"][part]) / max(int(run[count]), 1)
 
 
-def estimate(statistic: Callable, *args, transform: Callable = lambda x: x, level: float = stats.LEVEL) -> Estimate:
-    """An Estimate of ``transform`` of ``statistic(*args, level=level)``, a (point, lo, hi) of
-    workflow/scripts/stats.py; a decreasing transform swaps the ends. It can be re-taken at another
-    level (`Estimate.at`), as the family-wise rule does."""
-    point, a, b = (float(transform(float(x))) for x in statistic(*args, level=level))
+def estimate(statistic: Callable, *args, transform: Callable = lambda x: x, level: float = stats.LEVEL,
+             seeds: int | None = None) -> Estimate:
+    """An Estimate of ``transform`` of ``statistic(*args, level=level, seeds=seeds)``, a (point, lo,
+    hi) of workflow/scripts/stats.py; a decreasing transform swaps the ends. It can be re-taken at
+    another level (`Estimate.at`), as the family-wise rule does, and at another number of seeds
+    (`Estimate.with_seeds`)."""
+    point, a, b = (float(transform(float(x))) for x in statistic(*args, level=level, seeds=seeds))
     return Estimate(point, min(a, b), max(a, b), level=level,
-                    retake=lambda other: estimate(statistic, *args, transform=transform, level=other))
+                    retake=lambda other: estimate(statistic, *args, transform=transform, level=other, seeds=seeds),
+                    regrow=lambda n: estimate(statistic, *args, transform=transform, level=level, seeds=n))
 
 
 NAN = Estimate(float("nan"), float("nan"), float("nan"))
@@ -481,23 +489,37 @@ class Claims:
         if gate:
             return Row(id_, statistic, kind, readings, INCONCLUSIVE, gate)
 
-        def verdicts_at(factor: float) -> list[str]:  # each reading's verdict, its α times factor
+        def verdicts_of(estimates, count: int) -> list[str]:
             verdicts = []
-            for r in readings:
-                est = r.estimate.at(1.0 - factor * (1.0 - r.estimate.level))
+            for est in estimates:
                 if math.isnan(est.lo):
                     continue
                 if kind == "direction":
-                    verdicts.append(verdict_direction(est, n))
+                    verdicts.append(verdict_direction(est, count))
                 elif kind in ("band", "equivalence"):
-                    verdicts.append(verdict_within(est, *bounds, n))
+                    verdicts.append(verdict_within(est, *bounds, count))
                 elif kind == "differs":
-                    verdicts.append(verdict_differs(est, no_difference, n))
+                    verdicts.append(verdict_differs(est, no_difference, count))
             return verdicts
+
+        def verdicts_at(factor: float) -> list[str]:  # each reading's verdict, its α times factor
+            return verdicts_of([r.estimate.at(1.0 - factor * (1.0 - r.estimate.level)) for r in readings], n)
 
         def judge(factor: float) -> str:
             verdicts = verdicts_at(factor)
             return verdicts[0] if len(set(verdicts)) == 1 else INCONCLUSIVE
+
+        def count_to_decide() -> str:
+            """The fewest seeds (repeats) at which every reading, with its measured means and spreads,
+            would reach one verdict."""
+            what = "seeds per configuration" if n_seeds is None else "benchmark repeats"
+            if any(r.estimate.regrow is None for r in readings):
+                return ""
+            for more in range(n + 1, MOST_SEEDS + 1):
+                verdicts = verdicts_of([r.estimate.with_seeds(more) for r in readings], more)
+                if len(set(verdicts)) == 1 and verdicts[0] != INCONCLUSIVE:
+                    return f"; at the measured means and spreads {more} {what} would decide it"
+            return f"; at the measured means and spreads no number of {what} up to {MOST_SEEDS} would decide it"
 
         verdicts = verdicts_at(1.0)
         if not verdicts:
@@ -512,7 +534,7 @@ class Claims:
         edge = {"direction": "0", "differs": f"{no_difference:g}"}.get(kind, "an edge of the band")
         return Row(id_, statistic, kind, readings, verdict,
                    f"interval too wide: it contains {edge}; "
-                   f"{self.lean(kind, readings[0].estimate, bounds, no_difference)}", judge=judge)
+                   f"{self.lean(kind, readings[0].estimate, bounds, no_difference)}{count_to_decide()}", judge=judge)
 
     @staticmethod
     def lean(kind, est: Estimate, bounds, no_difference: float) -> str:
@@ -526,28 +548,14 @@ class Claims:
 
     def equivalence_row(self, id_, statistic, run_a, run_b, value, gate) -> Row:
         """"A and B are similar", by two one-sided tests at 5% each: the 90% interval of mean(A) −
-        mean(B) inside ±δ. Undecided, the row says how many seeds per configuration would decide it
-        if the difference and the spread stayed as measured."""
+        mean(B) inside ±δ."""
         a, b = self.values(run_a, value), self.values(run_b, value)
         if np.isnan(a).any() or np.isnan(b).any():
             est = NAN
         else:
             est = estimate(stats.linear_combination, [a, b], [1.0, -1.0], level=EQUIVALENCE_LEVEL)
-        row = self.row(id_, f"{statistic}, 90% interval within ±δ = {self.delta:g} (two one-sided tests)",
-                       "equivalence", [Reading("", "return", est)], gate, (-self.delta, self.delta))
-        if row.verdict == INCONCLUSIVE and row.reason.startswith("interval too wide"):
-            row.reason += "; " + self.seeds_to_decide(a, b)
-        return row
-
-    def seeds_to_decide(self, a, b, most: int = 100) -> str:
-        """The seeds per configuration at which the 90% interval of a difference as large as the
-        measured one, with the measured spreads, would lie inside ±δ."""
-        gap, spread = abs(a.mean() - b.mean()), a.var(ddof=1) + b.var(ddof=1)
-        for n in range(len(a), most + 1):
-            if gap + stats.t_quantile((1 + EQUIVALENCE_LEVEL) / 2, 2 * (n - 1)) * np.sqrt(spread / n) <= self.delta:
-                return f"at the measured spread {n} seeds per configuration would decide it"
-        reason = "the measured difference is outside ±δ itself" if gap >= self.delta else f"over {most} seeds"
-        return f"no number of seeds would show it equivalent at this spread ({reason})"
+        return self.row(id_, f"{statistic}, 90% interval within ±δ = {self.delta:g} (two one-sided tests)",
+                        "equivalence", [Reading("", "return", est)], gate, (-self.delta, self.delta))
 
     def not_tested(self, id_, statistic, reason, readings=()) -> Row:
         return Row(id_, statistic, NOT_TESTED, list(readings) or [Reading("", "", NAN)], NOT_TESTED, reason)

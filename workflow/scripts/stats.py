@@ -13,8 +13,9 @@ distinct resample means); t intervals, which widen with the few degrees of freed
   the Student-t interval of the mean log ratio, exponentiated (a geometric-mean ratio).
 
 Every function works elementwise over leading axes (one problem per leading index, seeds on the
-last axis), so `coverage` can check thousands of synthetic problems at once. The t quantile is
-scipy's.
+last axis), so `coverage` can check thousands of synthetic problems at once. Given ``seeds``, each
+gives the interval that groups of that many values with the same means and spreads would have
+(how many seeds would decide a claim). The t quantile is scipy's.
 """
 
 from __future__ import annotations
@@ -30,11 +31,11 @@ def t_quantile(p: float, df) -> np.ndarray:
     return student_t.ppf(p, np.asarray(df, np.float64))
 
 
-def _mean_var_n(group) -> tuple[np.ndarray, np.ndarray, int]:
+def _mean_var_n(group, seeds: int | None = None) -> tuple[np.ndarray, np.ndarray, int]:
+    """Mean, sample variance and size of a group; ``seeds``: the size to take it as instead."""
     g = np.asarray(group, np.float64)
-    n = g.shape[-1]
-    var = g.var(axis=-1, ddof=1) if n >= 2 else np.full(g.shape[:-1], np.nan)
-    return g.mean(axis=-1), var, n
+    var = g.var(axis=-1, ddof=1) if g.shape[-1] >= 2 else np.full(g.shape[:-1], np.nan)
+    return g.mean(axis=-1), var, seeds or g.shape[-1]
 
 
 def _t_interval(point, components, counts, level):
@@ -49,24 +50,24 @@ def _t_interval(point, components, counts, level):
     return point - half, point + half
 
 
-def linear_combination(groups, weights, level: float = LEVEL):
+def linear_combination(groups, weights, level: float = LEVEL, seeds: int | None = None):
     """(point, lo, hi) of Σ w_k·mean(groups[k]), the groups independent (Welch-Satterthwaite)."""
-    moments = [_mean_var_n(g) for g in groups]
+    moments = [_mean_var_n(g, seeds) for g in groups]
     point = sum(w * m for w, (m, _, _) in zip(weights, moments, strict=True))
     components = [w**2 * v / n for w, (_, v, n) in zip(weights, moments, strict=True)]
     lo, hi = _t_interval(point, components, [n for _, _, n in moments], level)
     return point, lo, hi
 
 
-def mean_interval(values, level: float = LEVEL):
+def mean_interval(values, level: float = LEVEL, seeds: int | None = None):
     """(mean, lo, hi): the Student-t interval of one group's mean."""
-    return linear_combination([values], [1.0], level)
+    return linear_combination([values], [1.0], level, seeds)
 
 
-def ratio_of_means(a, b, level: float = LEVEL):
+def ratio_of_means(a, b, level: float = LEVEL, seeds: int | None = None):
     """(ratio, lo, hi) of mean(a) / mean(b), a and b independent; nan unless both means are > 0
     (the log scale needs them positive)."""
-    (ma, va, na), (mb, vb, nb) = _mean_var_n(a), _mean_var_n(b)
+    (ma, va, na), (mb, vb, nb) = _mean_var_n(a, seeds), _mean_var_n(b, seeds)
     with np.errstate(divide="ignore", invalid="ignore"):
         positive = (ma > 0) & (mb > 0)
         log_ratio = np.where(positive, np.log(np.where(positive, ma / mb, 1.0)), np.nan)
@@ -75,9 +76,9 @@ def ratio_of_means(a, b, level: float = LEVEL):
     return np.exp(log_ratio), np.exp(lo), np.exp(hi)
 
 
-def paired_ratio(a, b, level: float = LEVEL):
+def paired_ratio(a, b, level: float = LEVEL, seeds: int | None = None):
     """(ratio, lo, hi) of the geometric mean of a_i / b_i over pairs i (all values > 0)."""
-    point, lo, hi = mean_interval(np.log(np.asarray(a, np.float64) / np.asarray(b, np.float64)), level)
+    point, lo, hi = mean_interval(np.log(np.asarray(a, np.float64) / np.asarray(b, np.float64)), level, seeds)
     return np.exp(point), np.exp(lo), np.exp(hi)
 
 
