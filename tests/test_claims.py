@@ -240,6 +240,10 @@ def test_claims_on_designed_results(synthetic):
     # never judged: a hypothesis, a machine-specific number
     assert {by_claim[i].verdict for i in ("S4.1-wR", "T5-absolute")} == {NT}
     assert all(c.quote and c.rows for c in by_claim.values())
+    # every row says why, decided ones too: where the interval lies, or how far an exact value is from the paper's
+    assert all(r.reason for r in by_row.values())
+    assert t2.reason == "each reading's interval lies above 0"
+    assert by_row["T6-total"].reason.startswith("-0.1% from the paper's value")
 
 
 def test_the_first_lines_say_what_the_runs_reached(synthetic):
@@ -335,6 +339,8 @@ def test_a_run_that_never_reaches_the_target_counts_as_its_length(tmp_path):
     _, by_row = found(root, cfg)
     # a lower bound for the slower configuration can only understate CLARS-DQN's lead: decided
     assert by_row["F4c-CL-efficiency"].verdict == R
+    assert by_row["F4c-CL-efficiency"].reason.startswith("the interval lies above 0, counting the runs that never got "
+                                                         "there as their length (ARS-DQN w=0.1 reached it in 0/3")
     # and the difference is shown as the bound it is, not as an interval
     reading = by_row["F4c-CL-efficiency"].readings[0]
     assert reading.bound == "≥" and claims.measured(reading).startswith("≥ ") and "[" not in claims.measured(reading)

@@ -21,6 +21,7 @@ import io
 import itertools
 import json
 import math
+from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -530,11 +531,22 @@ class Claims:
                        judge=judge)
         verdict = verdicts[0]
         if verdict != INCONCLUSIVE:
-            return Row(id_, statistic, kind, readings, verdict, judge=judge)
+            reason = self.decided(kind, verdict, len(readings), no_difference)
+            return Row(id_, statistic, kind, readings, verdict, reason, judge=judge)
         edge = {"direction": "0", "differs": f"{no_difference:g}"}.get(kind, "an edge of the band")
         return Row(id_, statistic, kind, readings, verdict,
                    f"interval too wide: it contains {edge}; "
                    f"{self.lean(kind, readings[0].estimate, bounds, no_difference)}{count_to_decide()}", judge=judge)
+
+    @staticmethod
+    def decided(kind, verdict: str, n_readings: int, no_difference: float) -> str:
+        """Why a decided row is decided: where its interval lies (each reading's, where it has several)."""
+        where = {("direction", REPRODUCED): "above 0", ("direction", NOT_REPRODUCED): "below 0",
+                 ("differs", REPRODUCED): f"clear of {no_difference:g}", ("band", REPRODUCED): "inside the band",
+                 ("band", NOT_REPRODUCED): "wholly outside the band", ("equivalence", REPRODUCED): "inside ±δ",
+                 ("equivalence", NOT_REPRODUCED): "wholly outside ±δ"}[kind, verdict]
+        whose = "each reading's interval" if n_readings > 1 else "the interval"
+        return f"{whose} lies {where}"
 
     @staticmethod
     def lean(kind, est: Estimate, bounds, no_difference: float) -> str:
@@ -603,6 +615,11 @@ class Claims:
             if not all(reached[needed]):
                 row.verdict, row.reason = INCONCLUSIVE, (f"target not reached: {self.label(needed)} in "
                                                          f"{sum(reached[needed])}/{self.n_seeds} seeds")
+            elif missed:  # the side cut off can only move the true difference further the same way
+                row.reason += (", counting the runs that never got there as their length (" + "; ".join(
+                    f"{self.label(run)} reached it in {sum(reached[run])}/{self.n_seeds} seeds"
+                    for run in (faster, slower) if cut[run]) + "): their true counts are longer, which moves the "
+                    "difference further the same way")
         elif missed:  # an interval around a bound says nothing: the bound's side is what is known
             row.reason = "target not reached: " + "; ".join(missed)
         return row
@@ -946,8 +963,10 @@ class Claims:
                  mb["r_eta"] / q_network),
                 ("T6-critic", "parameter bytes of the critic / the Q-network", ars["critic"] / ars["q"],
                  mb["critic"] / q_network)):
+            off = value / paper - 1.0
             rows.append(Row(id_, statistic, "exact", [Reading("", "ratio", Estimate(value, value, value), paper)],
-                            verdict_exact(value, paper)))
+                            verdict_exact(value, paper), f"{off:+.1%} from the paper's value (within "
+                            f"±{EXACT_TOLERANCE:.0%} reproduces it)"))
         return rows
 
     def memory_share(self) -> Row:
@@ -1244,6 +1263,30 @@ def outcome(claims_: Claims) -> str:
     return f"What the runs reached: {text}."
 
 
+def findings(claims: list[Claim]) -> list[str]:
+    """The verdicts in a line each, for the first lines (and the README's first screen): each claim
+    decided, a rejected one with the number that rejects it; the others counted by their first cause."""
+    def decided(verdict: str, with_number: bool) -> str:
+        said = []
+        for c in (c for c in claims if c.verdict == verdict):
+            text = f"{_md(c.title)} ([{c.id}](#{_anchor(c.id)}))"
+            if with_number:
+                row = next(r for r in c.rows if r.verdict == verdict)
+                text += f": {_md(row.statistic)}, {_md('; '.join(map(measured, row.readings)))}"
+            said.append(text)
+        return "; ".join(said) or "none"
+
+    def by_cause(verdict: str) -> str:
+        causes = Counter(c.causes.split("; ")[0] for c in claims if c.verdict == verdict)
+        return ", ".join(f"{cause} {n}" for cause, n in causes.most_common()) or "none"
+
+    count = Counter(c.verdict for c in claims)
+    return [f"- **{REPRODUCED}** ({count[REPRODUCED]}): {decided(REPRODUCED, False)}.",
+            f"- **{NOT_REPRODUCED}** ({count[NOT_REPRODUCED]}): {decided(NOT_REPRODUCED, True)}.",
+            f"- **{INCONCLUSIVE}** ({count[INCONCLUSIVE]}), by first cause: {by_cause(INCONCLUSIVE)}.",
+            f"- **{NOT_TESTED}** ({count[NOT_TESTED]}): {by_cause(NOT_TESTED)}."]
+
+
 def _anchor(heading: str) -> str:
     """GitHub's anchor of a Markdown heading: lower case, punctuation dropped, spaces as hyphens."""
     return "".join(ch for ch in heading.lower().replace(" ", "-") if ch.isalnum() or ch in "-_")
@@ -1262,7 +1305,7 @@ def claims_markdown(claims: list[Claim], claims_: Claims) -> str:
         outcome(claims_), "",
         f"**{len(claims)} claims, tested by {len(rows(claims))} rows: {counts[REPRODUCED]} reproduced, "
         f"{counts[NOT_REPRODUCED]} not reproduced, {counts[INCONCLUSIVE]} inconclusive, {counts[NOT_TESTED]} not "
-        "tested** at this number of seeds.", "",
+        "tested** at this number of seeds. In a line each:", "", *findings(claims), "",
         "| claim | where | the paper says | rows | verdict | why |",
         "| --- | --- | --- | ---: | --- | --- |",
     ]

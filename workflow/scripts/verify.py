@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import itertools
 import json
 import shutil
 import sys
@@ -105,19 +106,23 @@ def peer_block(peer: dict) -> str:
 
 def readme_blocks(results: Path) -> dict[str, str]:
     """What the README shows between its markers, by block name, as generated from ``results``:
-    CLAIMS.md's count of verdicts (on the first screen), the pinned Tables 2 and 3, CLAIMS.md's
-    table of each configuration at a glance (where its curriculum got, its per-seed final success,
-    whether its curve flattened and by how much it still moved), and the pinned benchmark's and peer
-    check's numbers."""
+    CLAIMS.md's count of verdicts and its verdicts in a line each (on the first screen), the pinned
+    Tables 2 and 3, CLAIMS.md's table of each configuration at a glance (where its curriculum got,
+    its per-seed final success, whether its curve flattened and by how much it still moved), and the
+    pinned benchmark's and peer check's numbers."""
     claims_md = (results / "CLAIMS.md").read_text().splitlines()
-    counts = next(line for line in claims_md if line.startswith("**"))
+    counts = next(i for i, line in enumerate(claims_md) if line.startswith("**"))
+    findings = [line.replace("](#", "](results/CLAIMS.md#")
+                for line in itertools.takewhile(lambda line: line.startswith("- "), claims_md[counts + 2:])]
     reached = next(line for line in claims_md if line.startswith("What the runs reached:"))
     tables = "\n\n".join((results / "tables" / f"{name}.md").read_text().strip() for name in README_TABLES)
     start = next(i for i, line in enumerate(claims_md) if line.startswith("| configuration | run |"))
     end = next((i for i in range(start, len(claims_md)) if not claims_md[i].startswith("|")), len(claims_md))
     bench, peer = (json.loads((results / "benchmarks" / f"{name}.json").read_text(encoding="utf-8"))
                    for name in ("bench", "peer"))
-    return {"verdict": f"{counts} Claim by claim: [`results/CLAIMS.md`](results/CLAIMS.md).", "tables": tables,
+    verdict = "\n".join([claims_md[counts], "", *findings, "", "Claim by claim, each row with its interval: "
+                                                               "[`results/CLAIMS.md`](results/CLAIMS.md)."])
+    return {"verdict": verdict, "tables": tables,
             "runs": "\n".join(claims_md[start:end]), "reached": reached, "bench": bench_block(bench),
             "peer": peer_block(peer)}
 
