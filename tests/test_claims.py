@@ -257,6 +257,24 @@ def test_the_first_lines_say_what_the_runs_reached(synthetic):
     assert "reached fishbone on 9 of 9 runs" in text and "5 unseen layouts" in text
 
 
+def test_the_first_lines_give_each_verdict_in_a_line():
+    def row(verdict, reason):
+        reading = claims.Reading("", "steps", Estimate(-5.0, -8.0, -2.0))
+        return claims.Row(f"x-{verdict}", "a − b", "direction", [reading], verdict, reason)
+
+    built = [claims.Claim("A1", "p", "§1", "a holds", "q", [row(R, "the interval lies above 0")]),
+             claims.Claim("B1", "p", "§2", "b holds", "q", [row(R, "above"), row(NR, "the interval lies below 0")]),
+             claims.Claim("C1", "p", "§3", "c holds", "q", [row(INC, "still learning: C"), row(NT, "a hypothesis")]),
+             claims.Claim("C2", "p", "§3", "c2 holds", "q", [row(INC, "still learning: C2")]),
+             claims.Claim("D1", "p", "§4", "d holds", "q", [row(NT, "a hypothesis")])]
+    reading = built[1].rows[1].readings[0]
+    assert claims.findings(built) == [
+        "- **reproduced** (1): a holds ([A1](#a1)).",
+        f"- **not reproduced** (1): b holds ([B1](#b1)): a − b, {claims.measured(reading)}.",  # the rejecting row
+        "- **inconclusive** (2), by first cause: still learning 2.",
+        "- **not tested** (1): a hypothesis 1."]
+
+
 def test_a_reference_method_is_said_apart_and_judges_nothing(tmp_path):
     cfg = small_config(reference_methods=["her_dqn"])
     root = make_results(tmp_path / "r", cfg)
