@@ -272,7 +272,7 @@ def test_the_first_lines_give_each_verdict_in_a_line():
         "- **reproduced** (1): a holds ([A1](#a1)).",
         f"- **not reproduced** (1): b holds ([B1](#b1)): a − b, {claims.measured(reading)}.",  # the rejecting row
         "- **inconclusive** (2), by first cause: still learning 2.",
-        "- **not tested** (1): a hypothesis 1."]
+        "- **not tested** (1), by reason: a hypothesis 1."]
 
 
 def test_a_reference_method_is_said_apart_and_judges_nothing(tmp_path):

@@ -1284,7 +1284,7 @@ def findings(claims: list[Claim]) -> list[str]:
     return [f"- **{REPRODUCED}** ({count[REPRODUCED]}): {decided(REPRODUCED, False)}.",
             f"- **{NOT_REPRODUCED}** ({count[NOT_REPRODUCED]}): {decided(NOT_REPRODUCED, True)}.",
             f"- **{INCONCLUSIVE}** ({count[INCONCLUSIVE]}), by first cause: {by_cause(INCONCLUSIVE)}.",
-            f"- **{NOT_TESTED}** ({count[NOT_TESTED]}): {by_cause(NOT_TESTED)}."]
+            f"- **{NOT_TESTED}** ({count[NOT_TESTED]}), by reason: {by_cause(NOT_TESTED)}."]
 
 
 def _anchor(heading: str) -> str:
