@@ -42,6 +42,15 @@ def test_t_intervals_keep_their_level(n_seeds):
     assert min(coverage.values()) >= 0.93, coverage
 
 
+@pytest.mark.parametrize("n_seeds", [3, 5])
+def test_near_the_ends_of_a_rate_and_on_cut_counts_the_intervals_keep_near_their_level(n_seeds):
+    """Skewed rates near 0 and 1 cost a mean's interval a few points (CLAIMS.md says so); a count
+    cut at the run's length keeps the one-sided claim rule 4 makes from it at its 97.5%."""
+    coverage = stats.bounded_coverage(n_seeds)
+    assert 0.90 <= min(coverage["rate near 0"], coverage["rate near 1"]) < 0.95, coverage
+    assert coverage["difference near 1"] >= 0.93 and coverage["cut counts"] >= 0.97, coverage
+
+
 def percentile_bootstrap_difference(a, b, rng, n_boot=1000):
     """The percentile bootstrap of mean(a) − mean(b) that CLAIMS.md used before (each group's seeds
     resampled independently), for many problems at once: a, b of shape (problems, seeds)."""
@@ -60,6 +69,14 @@ def test_the_percentile_bootstrap_under_covers_at_3_seeds():
     assert np.mean((lo <= mu_a - mu_b) & (mu_a - mu_b <= hi)) < 0.85  # the issue measured 76%
     _, lo, hi = stats.linear_combination([a, b], [1.0, -1.0])  # Welch on the same problems
     assert np.mean((lo <= mu_a - mu_b) & (mu_a - mu_b <= hi)) >= 0.93
+
+
+def test_an_interval_is_clipped_to_what_the_quantity_can_be():
+    rates = np.array([0.95, 1.0, 0.99])  # a success rate near 1: its t interval reaches past 1
+    assert stats.mean_interval(rates)[2] > 1.0
+    est = claims.estimate(stats.mean_interval, rates, bounds=claims.UNIT)
+    assert est.hi == 1.0 and est.lo == pytest.approx(stats.mean_interval(rates)[1])
+    assert est.at(0.99).hi == 1.0 and est.with_seeds(4).hi == 1.0  # re-taken, it stays inside
 
 
 def test_interval_edge_cases():

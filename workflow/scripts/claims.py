@@ -64,6 +64,7 @@ EXACT_TOLERANCE = 0.05  # a deterministic ratio within 5% of the paper's
 COVERAGE_SEEDS = (3, 5, 10)  # seed counts at which CLAIMS.md reports the intervals' measured coverage
 MOST_SEEDS = 100  # an undecided row says how many seeds would decide it, looking this far
 INF = math.inf
+UNIT = (0.0, 1.0)  # the values a success rate or an SPL can take
 
 
 # ---- verdicts ------------------------------------------------------------------------------------
@@ -311,15 +312,19 @@ def bench_seconds(run: dict, unit: str, part: str = "total") -> float:
 
 
 def estimate(statistic: Callable, *args, transform: Callable = lambda x: x, level: float = stats.LEVEL,
-             seeds: int | None = None) -> Estimate:
+             seeds: int | None = None, bounds: tuple[float, float] = (-INF, INF)) -> Estimate:
     """An Estimate of ``transform`` of ``statistic(*args, level=level, seeds=seeds)``, a (point, lo,
-    hi) of workflow/scripts/stats.py; a decreasing transform swaps the ends. It can be re-taken at
-    another level (`Estimate.at`), as the family-wise rule does, and at another number of seeds
-    (`Estimate.with_seeds`)."""
+    hi) of workflow/scripts/stats.py; a decreasing transform swaps the ends; the interval is clipped
+    to ``bounds``, the values the quantity can take (the truth lies inside, so no coverage is lost).
+    It can be re-taken at another level (`Estimate.at`), as the family-wise rule does, and at
+    another number of seeds (`Estimate.with_seeds`)."""
     point, a, b = (float(transform(float(x))) for x in statistic(*args, level=level, seeds=seeds))
-    return Estimate(point, min(a, b), max(a, b), level=level,
-                    retake=lambda other: estimate(statistic, *args, transform=transform, level=other, seeds=seeds),
-                    regrow=lambda n: estimate(statistic, *args, transform=transform, level=level, seeds=n))
+    low, high = bounds
+    return Estimate(point, min(max(min(a, b), low), high), max(min(max(a, b), high), low), level=level,
+                    retake=lambda other: estimate(statistic, *args, transform=transform, level=other, seeds=seeds,
+                                                  bounds=bounds),
+                    regrow=lambda n: estimate(statistic, *args, transform=transform, level=level, seeds=n,
+                                              bounds=bounds))
 
 
 NAN = Estimate(float("nan"), float("nan"), float("nan"))
@@ -428,12 +433,19 @@ class Claims:
 
     # ---- estimates ----
 
-    def difference(self, runs, value, weights=(1.0, -1.0), scale: float = 1.0) -> Estimate:
-        """Σ w_k · mean over seeds of ``value`` for run k, Welch-Satterthwaite interval."""
+    def difference(self, runs, value, weights=(1.0, -1.0), scale: float = 1.0, within=None) -> Estimate:
+        """Σ w_k · mean over seeds of ``value`` for run k, Welch-Satterthwaite interval. ``within``:
+        the range every value lies in (a rate's [0, 1]); the sum can only lie in the range it makes,
+        so the interval is clipped to that."""
         groups = [self.values(run, value) for run in runs]
         if any(np.isnan(g).any() for g in groups):
             return NAN  # a final return of a curriculum run that never reached the training map
-        return estimate(stats.linear_combination, groups, weights, transform=lambda x: scale * x)
+        bounds = (-INF, INF)
+        if within is not None:
+            low, high = within
+            bounds = (scale * sum(w * (low if w > 0 else high) for w in weights),
+                      scale * sum(w * (high if w > 0 else low) for w in weights))
+        return estimate(stats.linear_combination, groups, weights, transform=lambda x: scale * x, bounds=bounds)
 
     def ratio(self, run_a, run_b, value, transform: Callable = lambda r: r) -> Estimate:
         a, b = self.values(run_a, value), self.values(run_b, value)
@@ -647,7 +659,7 @@ class Claims:
         best = self.best_baseline(layouts)
         clars, other = self.main["clars_dqn"], self.main[best]
         gate = self.gates(outcome_of=[clars], final=[clars, other])
-        sr_pp = self.difference([clars, other], self.sr(layouts), scale=100.0)
+        sr_pp = self.difference([clars, other], self.sr(layouts), scale=100.0, within=UNIT)
         sr_rel = self.ratio(clars, other, self.sr(layouts), lambda r: 100.0 * (r - 1.0))
         apl = self.ratio(clars, other, self.apl(layouts), lambda r: 100.0 * (1.0 - r))
         return [
@@ -683,7 +695,7 @@ class Claims:
                                    "no level given: \"poorly\" names no success rate or return to test against; "
                                    "DQN against the shaping baselines is F2-shaping",
                                    [Reading("", "pp", self.difference([self.main["dqn"]], self.sr(self.train_map),
-                                                                      weights=(1.0,), scale=100.0))])]),
+                                                                      weights=(1.0,), scale=100.0, within=UNIT))])]),
             claim("F2-EPPE", part,
                   [*(self.row(f"F2-EPPE-{m}", f"final return({LABELS[m]}) − final return(EPPE-DQN)", "direction",
                               [Reading("", "return", self.difference([self.main[m], self.main["eppe_dqn"]], final))],
@@ -708,7 +720,7 @@ class Claims:
                   [self.row("F2-optimum", f"SPL of CLARS-DQN on {self.train_map}, in the band "
                             f"[{NEAR_OPTIMAL_SPL:g}, 1]", "band",
                             [Reading("", "SPL", self.difference([clars], self.res.eval_metric("spl", self.train_map),
-                                                                weights=(1.0,)))],
+                                                                weights=(1.0,), within=UNIT))],
                             self.gates(outcome_of=[clars], final=[clars]), (NEAR_OPTIMAL_SPL, 1.0))],
                   "SPL (success weighted by shortest/actual path length) is 1 when every task is solved along a "
                   f"shortest path; \"close\" is ours: SPL ≥ {NEAR_OPTIMAL_SPL:g}."),
@@ -726,7 +738,7 @@ class Claims:
         gate = self.gates(outcome_of=[clars], final=[clars, other])
         label = LABELS[other.method]
         apl = self.ratio(clars, other, self.apl(self.train_map), lambda r: 100.0 * (1.0 - r))
-        spl = self.difference([clars, other], self.res.eval_metric("spl", self.train_map))
+        spl = self.difference([clars, other], self.res.eval_metric("spl", self.train_map), within=UNIT)
         return [self.row(f"A-path-APL-{other.method}", f"1 − APL(CLARS-DQN) / APL({label}) on {self.train_map}, %",
                          "direction", [Reading("", "%", apl)], gate),
                 self.row(f"A-path-SPL-{other.method}", f"SPL(CLARS-DQN) − SPL({label}) on {self.train_map}",
@@ -739,7 +751,7 @@ class Claims:
         clars, other = self.main["clars_dqn"], self.main[best]
         gate = self.gates(outcome_of=[clars], final=[clars, other])
         band = lambda x: (x / MAGNITUDE_FACTOR, x * MAGNITUDE_FACTOR)  # noqa: E731
-        sr_pp = self.difference([clars, other], self.sr(layouts), scale=100.0)
+        sr_pp = self.difference([clars, other], self.sr(layouts), scale=100.0, within=UNIT)
         sr_rel = self.ratio(clars, other, self.sr(layouts), lambda r: 100.0 * (r - 1.0))
         apl = self.ratio(clars, other, self.apl(layouts), lambda r: 100.0 * (1.0 - r))
         return [self.row(f"{tag_}-SR", f"SR gain over {LABELS[best]}, pp or relative %, band "
@@ -783,7 +795,7 @@ class Claims:
                             "above 0)", "direction",
                             [Reading("return", "return", self.difference([iddqn[w0], iddqn[w]], final)),
                              Reading("SR", "pp", self.difference([iddqn[w0], iddqn[w]], self.sr(self.train_map),
-                                                                 scale=100.0))],
+                                                                 scale=100.0, within=UNIT))],
                             self.gates(final=[iddqn[w0], iddqn[w]]))
                    for w in weights[1:]],
                   "\"Significantly degraded\" read as a drop whose 95% interval excludes 0, in the return the "
@@ -1004,7 +1016,7 @@ class Claims:
 
         def unseen_rows(id_, ablated):
             gate = self.gates(outcome_of=[full, ablated], final=[full, ablated])
-            sr = self.difference([full, ablated], self.sr(self.unseen), scale=100.0)
+            sr = self.difference([full, ablated], self.sr(self.unseen), scale=100.0, within=UNIT)
             apl = self.ratio(full, ablated, self.apl(self.unseen), lambda r: 100.0 * (1.0 - r))
             return [self.row(f"{id_}-SR", f"unseen SR, CLARS-DQN − {name(ablated)}, percentage points",
                              "direction", [Reading("", "pp", sr)], gate),
@@ -1172,6 +1184,27 @@ def intervals_text() -> str:
     ]
     for n, cov in measured_.items():
         lines.append(f"| {n} | {cov['mean']:.1%} | {cov['difference']:.1%} | {cov['ratio']:.1%} |")
+    bounded = {n: stats.bounded_coverage(n) for n in COVERAGE_SEEDS}
+    ends = [cov[key] for cov in bounded.values() for key in ("rate near 0", "rate near 1")]
+    near_0, near_1, other = stats.BOUNDED_RATES
+    lines += [
+        "", "Success rates and SPL lie in [0, 1], lengths and times are at least 0: where an interval reaches past "
+        "what the quantity can be, it is clipped there, in the tables and in these rows (a difference of two rates "
+        "to [−1, 1]; the truth lies inside, so clipping loses no coverage). "
+        f"Near the ends of [0, 1] the per-seed values are skewed, so the same intervals were measured there too: "
+        f"{stats.BOUNDED_TASKS} tasks per evaluation, each seed's success probability a beta with mean "
+        f"{near_0:g} or {near_1:g} (and {other:g}, for a difference) and standard deviation {stats.BOUNDED_SPREAD:g}. "
+        f"There the interval of a mean covers {min(ends):.0%}–{max(ends):.0%}, a few points under 95%: a row whose "
+        "interval of one configuration's rate near 0 or 1 only just excludes a value is weaker evidence than it "
+        "looks. Step counts to a target stop at the run's length, so CLAIMS.md makes only a one-sided claim from "
+        "them (rule 4); the last column is how often the lower end of slow − fast lies at or below the true "
+        f"difference (97.5% nominal), true counts normal with mean {stats.CUT_SLOW[0]:g} and {stats.CUT_FAST[0]:g} "
+        f"of the run's length, sd {stats.CUT_SLOW[1]:g}, cut at 1.", "",
+        "| seeds per group | mean near 0 | mean near 1 | difference near 1 | cut counts, lower end |",
+        "| ---: | ---: | ---: | ---: | ---: |"]
+    for n, cov in bounded.items():
+        lines.append(f"| {n} | {cov['rate near 0']:.1%} | {cov['rate near 1']:.1%} | {cov['difference near 1']:.1%} "
+                     f"| {cov['cut counts']:.1%} |")
     return "\n".join(lines) + "\n"
 
 

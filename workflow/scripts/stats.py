@@ -105,3 +105,39 @@ def coverage(n_seeds: int, trials: int = 2000, seed: int = COVERAGE_SEED) -> dic
     return {"mean": covered(mean_interval(a), mu_a),
             "difference": covered(linear_combination([a, b], [1.0, -1.0]), mu_a - mu_b),
             "ratio": covered(ratio_of_means(a, b), mu_a / mu_b)}
+
+
+# Bounded and cut-off groups shaped like the runs', where normal theory is strained. A success rate
+# is the share of 300 fixed tasks solved, each seed's own success probability drawn (a beta) around
+# its configuration's, near either end of [0, 1]. A count of steps to a target stops at the run's
+# length (1 here): such a count is a lower bound, so CLAIMS.md makes only the one-sided claim.
+BOUNDED_RATES = (0.03, 0.97, 0.93)  # a configuration near 0, one near 1, and one to difference it with
+BOUNDED_SPREAD = 0.02  # the seed-to-seed standard deviation of a seed's success probability
+BOUNDED_TASKS = 300
+CUT_FAST, CUT_SLOW = (0.5, 0.15), (0.85, 0.15)  # true steps to the target over the run's length (mean, sd)
+
+
+def bounded_coverage(n_seeds: int, trials: int = 2000, seed: int = COVERAGE_SEED) -> dict[str, float]:
+    """Fraction of ``trials`` synthetic problems whose 95% interval holds the truth: the mean of
+    success rates near 0 and near 1, and a difference of two near 1 (an interval clipped to the
+    possible range loses no coverage, so clipping is not modelled); and for the difference
+    slow − fast of step counts cut at the run's length, the fraction whose lower end is at or
+    below the true difference (one-sided, 97.5% nominal)."""
+    rng = np.random.default_rng(seed)
+
+    def rates(p):
+        k = p * (1 - p) / BOUNDED_SPREAD**2 - 1  # beta(p·k, (1 − p)·k) has mean p and that spread
+        return rng.binomial(BOUNDED_TASKS, rng.beta(p * k, (1 - p) * k, (trials, n_seeds))) / BOUNDED_TASKS
+
+    def covered(interval, truth):
+        _, lo, hi = interval
+        return float(np.mean((lo <= truth) & (truth <= hi)))
+
+    near_0, near_1, other = BOUNDED_RATES
+    low, high, below = rates(near_0), rates(near_1), rates(other)
+    fast, slow = (np.minimum(rng.normal(mu, sd, (trials, n_seeds)), 1.0) for mu, sd in (CUT_FAST, CUT_SLOW))
+    _, lo, _ = linear_combination([slow, fast], [1.0, -1.0])
+    return {"rate near 0": covered(mean_interval(low), near_0),
+            "rate near 1": covered(mean_interval(high), near_1),
+            "difference near 1": covered(linear_combination([high, below], [1.0, -1.0]), near_1 - other),
+            "cut counts": float(np.mean(lo <= CUT_SLOW[0] - CUT_FAST[0]))}
