@@ -237,7 +237,7 @@ class Row:
     kind: str  # direction | band | equivalence | differs | exact | not tested
     readings: list[Reading]
     verdict: str
-    reason: str = ""  # why a row is inconclusive or not tested: "<cause>: <detail>"
+    reason: str = ""  # why: "<cause>: <detail>" where inconclusive or not tested; where decided, what decided it
     # The row's verdict with every interval widened: α → factor·α (`family_wise`); None for a row
     # that tests nothing (gated, exact, not tested).
     judge: Callable[[float], str] | None = field(default=None, compare=False, repr=False)
