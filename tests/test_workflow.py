@@ -477,9 +477,12 @@ def test_curve_figures(synthetic, name):
             n_changes = sum(len(res.summary(run.id, seed)["stage_changes"]) for seed in res.seeds)
             assert [len(t.get_xdata()) for t in ticks] == [n_changes], label
         assert (STAGE_CHANGE in labels) == any(run.has_curriculum for _, run in runs)
-        # beside a curriculum's stages, the map the runs without one trained on
+        # beside a curriculum's stages, the map the runs without one trained on: the last stage's key,
+        # which has the same solid line (one key per line style, no two alike)
         mixed = {run.has_curriculum for _, run in runs} == {True, False}
-        assert (f"curriculum: none, on {cfg['train_map']} throughout" in labels) == mixed
+        assert (f"curriculum: on {cfg['train_map']} (and every run without a curriculum)" in labels) == mixed
+        keys = [line for line in ax.get_lines() if line.get_label().startswith("curriculum: ")]
+        assert len({(line.get_linestyle(), line.get_linewidth(), line.get_marker()) for line in keys}) == len(keys)
     # the legends shown (one per panel, or one for the figure) name every run drawn, and only those
     legends = [ax.get_legend() for ax in fig.axes if ax.get_legend()] + fig.legends
     shown = {t.get_text() for legend in legends for t in legend.get_texts()}

@@ -193,11 +193,12 @@ def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=No
             ax.plot(ticks, np.zeros_like(ticks), ls="none", marker="|", ms=12, mew=1.5, color=color,
                     transform=ax.get_xaxis_transform(), clip_on=False)
     # Legend entries for the maps, the line styles and the ticks, in grey: they hold for every colour.
-    if any_plain and any_curriculum:
-        ax.plot([], [], color="0.35", lw=1.4, label=f"curriculum: none, on {res.config['train_map']} throughout")
     if any_curriculum:
         for stage, name in enumerate(stages):
-            ax.plot([], [], color="0.35", lw=1.4, ls=stage_style(stage, len(stages)), label=f"curriculum: on {name}")
+            label = f"curriculum: on {name}"
+            if stage == len(stages) - 1 and any_plain:  # the same solid line: one key for both
+                label += " (and every run without a curriculum)"
+            ax.plot([], [], color="0.35", lw=1.4, ls=stage_style(stage, len(stages)), label=label)
         if any_mixed:
             ax.plot([], [], color="0.35", lw=0.7, alpha=0.7, label="curriculum: one seed each, while seeds are on "
                                                                     "different maps (no mean across maps)")
