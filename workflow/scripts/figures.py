@@ -272,11 +272,16 @@ def fig4(res: Results):
                             (ABLATION_LABELS[role], abl[role], color)], bounds=return_bounds(res))
         ax.set_title(f"({letter}) without {role.removeprefix('no_').upper()}", fontsize=9)
     axes[0].set_ylabel(_ylabel(res))
-    legend = {}  # one legend for the three panels: each label once
+    legend = {}  # one legend for the three panels: each label once, the runs before the line styles' keys
     for ax in axes:
         handles, labels = ax.get_legend_handles_labels()
         legend.update(zip(labels, handles, strict=True))
-    fig.legend(legend.values(), legend.keys(), fontsize=7, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=4)
+    last_stage = f"curriculum: on {res.config['curriculum_stages'][-1]}"
+    if any(label.startswith(last_stage + " (") for label in legend):  # panel (c)'s key holds the others' too
+        legend.pop(last_stage, None)
+    labels = sorted(legend, key=lambda label: label.startswith("curriculum: "))
+    fig.legend([legend[label] for label in labels], labels, fontsize=7, loc="upper center",
+               bbox_to_anchor=(0.5, 0.0), ncol=4)
     fig.suptitle(f"Figure 4. Ablations: CLARS-DQN without ARS, PER or CL ({_subtitle(res)})", fontsize=9)
     return fig
 
