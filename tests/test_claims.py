@@ -405,7 +405,10 @@ def test_cost_claims_without_a_controlled_benchmark_are_not_tested(tmp_path):
         run["episodes"] = 200
     bench.write_text(json.dumps(data))
     _, by_row = found(root, cfg)
-    assert by_row["T4-baselines-iddqn"].reason == "readings disagree: reproduced vs not reproduced"
+    # each reading decided, the other way: no number of repeats brings them to one verdict
+    assert by_row["T4-baselines-iddqn"].reason == ("readings disagree: reproduced vs not reproduced; at the measured "
+                                                   "means and spreads no number of benchmark repeats up to "
+                                                   f"{claims.MOST_SEEDS} would decide it")
     bench.write_text(json.dumps({"schema": "clars-bench/1", "methods": {"dqn": {"runs": [{"seed": 0}]}}}))
     by_claim, _ = found(root, cfg)  # an older benchmark without per-run wall times
     assert {by_claim[i].verdict for i in ("T4-time", "T4-baselines", "T5-split", "T5-absolute",

@@ -187,10 +187,11 @@ A row is *inconclusive*, whatever its interval, when:
    ±{FLAT_CHANGE:g} (`analysis.late_slope`, the criterion learning.md uses too). A level measured
    while a curve still moves is not the level the method converges to.
 
-A row whose interval is too wide to decide it says which way its mean leans, and how many seeds per
-configuration (benchmark repeats, for a benchmark row) would decide it if the means and spreads
-stayed as measured: the fewest, up to {MOST_SEEDS}, at which the interval of every reading would
-reach one verdict. It is a planning figure, not a result: the next seeds' spread will differ.
+A row whose interval is too wide to decide it says which way its mean leans, and, like a row whose
+readings disagree, how many seeds per configuration (benchmark repeats, for a benchmark row) would
+decide it if the means and spreads stayed as measured: the fewest, up to {MOST_SEEDS}, at which the
+interval of every reading would reach one verdict. It is a planning figure, not a result: the next
+seeds' spread will differ.
 
 Where the paper's unit is ambiguous ("improves the success rate by 12%": percentage points or
 relative?) the row has both readings, each with "paper in CI"; the row is decided only if the
@@ -539,8 +540,8 @@ class Claims:
             return Row(id_, statistic, kind, readings, INCONCLUSIVE,
                        "interval undefined: a ratio over a mean ≤ 0, or too few values")
         if len(set(verdicts)) > 1:
-            return Row(id_, statistic, kind, readings, INCONCLUSIVE, "readings disagree: " + " vs ".join(verdicts),
-                       judge=judge)
+            return Row(id_, statistic, kind, readings, INCONCLUSIVE,
+                       "readings disagree: " + " vs ".join(verdicts) + count_to_decide(), judge=judge)
         verdict = verdicts[0]
         if verdict != INCONCLUSIVE:
             reason = self.decided(kind, verdict, len(readings), no_difference)
