@@ -16,7 +16,7 @@ import csv
 import json
 import sys
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -68,6 +68,11 @@ class Estimate:
     def at(self, level: float) -> Estimate:
         """This estimate with its interval at ``level`` (itself, for a value without an interval)."""
         return self if self.retake is None or level == self.level else self.retake(level)
+
+    def clipped(self, low: float, high: float) -> Estimate:
+        """Its interval cut to [low, high], the values the quantity can take: the truth lies inside,
+        so clipping drops only impossible values and keeps the interval's coverage."""
+        return replace(self, lo=min(max(self.lo, low), high), hi=max(min(self.hi, high), low))
 
     def with_seeds(self, n: int) -> Estimate | None:
         """This estimate as ``n`` seeds with the same means and spreads would give it (None if unknown)."""

@@ -320,12 +320,11 @@ def estimate(statistic: Callable, *args, transform: Callable = lambda x: x, leve
     It can be re-taken at another level (`Estimate.at`), as the family-wise rule does, and at
     another number of seeds (`Estimate.with_seeds`)."""
     point, a, b = (float(transform(float(x))) for x in statistic(*args, level=level, seeds=seeds))
-    low, high = bounds
-    return Estimate(point, min(max(min(a, b), low), high), max(min(max(a, b), high), low), level=level,
+    return Estimate(point, min(a, b), max(a, b), level=level,
                     retake=lambda other: estimate(statistic, *args, transform=transform, level=other, seeds=seeds,
                                                   bounds=bounds),
                     regrow=lambda n: estimate(statistic, *args, transform=transform, level=level, seeds=n,
-                                              bounds=bounds))
+                                              bounds=bounds)).clipped(*bounds)
 
 
 NAN = Estimate(float("nan"), float("nan"), float("nan"))

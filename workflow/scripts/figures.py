@@ -153,6 +153,12 @@ def stage_style(stage: int, n_stages: int):
     return "-" if stage == n_stages - 1 else STAGE_DASHES[stage % len(STAGE_DASHES)]
 
 
+def stage_key(name: str, with_plain: bool = False) -> str:
+    """The legend key of a curriculum stage's line style; ``with_plain``: the last stage's solid
+    line is also that of every run without a curriculum, so one key says both."""
+    return f"curriculum: on {name}" + (" (and every run without a curriculum)" if with_plain else "")
+
+
 def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=None, window: int | None = None,
               bounds: tuple[float, float] | None = None):
     """One mean curve with its band per ``(label, run, color)``, against environment steps; a
@@ -195,9 +201,7 @@ def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=No
     # Legend entries for the maps, the line styles and the ticks, in grey: they hold for every colour.
     if any_curriculum:
         for stage, name in enumerate(stages):
-            label = f"curriculum: on {name}"
-            if stage == len(stages) - 1 and any_plain:  # the same solid line: one key for both
-                label += " (and every run without a curriculum)"
+            label = stage_key(name, with_plain=any_plain and stage == len(stages) - 1)
             ax.plot([], [], color="0.35", lw=1.4, ls=stage_style(stage, len(stages)), label=label)
         if any_mixed:
             ax.plot([], [], color="0.35", lw=0.7, alpha=0.7, label="curriculum: one seed each, while seeds are on "
@@ -276,9 +280,9 @@ def fig4(res: Results):
     for ax in axes:
         handles, labels = ax.get_legend_handles_labels()
         legend.update(zip(labels, handles, strict=True))
-    last_stage = f"curriculum: on {res.config['curriculum_stages'][-1]}"
-    if any(label.startswith(last_stage + " (") for label in legend):  # panel (c)'s key holds the others' too
-        legend.pop(last_stage, None)
+    last_stage = res.config["curriculum_stages"][-1]
+    if stage_key(last_stage, with_plain=True) in legend:  # panel (c)'s key holds the others' too
+        legend.pop(stage_key(last_stage), None)
     labels = sorted(legend, key=lambda label: label.startswith("curriculum: "))
     fig.legend([legend[label] for label in labels], labels, fontsize=7, loc="upper center",
                bbox_to_anchor=(0.5, 0.0), ncol=4)

@@ -90,6 +90,12 @@ COVERAGE_A, COVERAGE_B = (10.0, 1.0), (8.0, 2.0)  # (mean, standard deviation)
 COVERAGE_SEED = 2024
 
 
+def _covered(interval, truth) -> float:
+    """The fraction of problems whose interval, a (point, lo, hi) over problems, holds ``truth``."""
+    _, lo, hi = interval
+    return float(np.mean((lo <= truth) & (truth <= hi)))
+
+
 def coverage(n_seeds: int, trials: int = 2000, seed: int = COVERAGE_SEED) -> dict[str, float]:
     """Fraction of ``trials`` synthetic problems whose 95% interval contains the true value, for a
     mean, a difference of two groups and a ratio of two groups of ``n_seeds`` values each."""
@@ -98,13 +104,9 @@ def coverage(n_seeds: int, trials: int = 2000, seed: int = COVERAGE_SEED) -> dic
     a = rng.normal(mu_a, sd_a, (trials, n_seeds))
     b = rng.normal(mu_b, sd_b, (trials, n_seeds))
 
-    def covered(interval, truth):
-        _, lo, hi = interval
-        return float(np.mean((lo <= truth) & (truth <= hi)))
-
-    return {"mean": covered(mean_interval(a), mu_a),
-            "difference": covered(linear_combination([a, b], [1.0, -1.0]), mu_a - mu_b),
-            "ratio": covered(ratio_of_means(a, b), mu_a / mu_b)}
+    return {"mean": _covered(mean_interval(a), mu_a),
+            "difference": _covered(linear_combination([a, b], [1.0, -1.0]), mu_a - mu_b),
+            "ratio": _covered(ratio_of_means(a, b), mu_a / mu_b)}
 
 
 # Bounded and cut-off groups shaped like the runs', where normal theory is strained. A success rate
@@ -129,15 +131,11 @@ def bounded_coverage(n_seeds: int, trials: int = 2000, seed: int = COVERAGE_SEED
         k = p * (1 - p) / BOUNDED_SPREAD**2 - 1  # beta(p·k, (1 − p)·k) has mean p and that spread
         return rng.binomial(BOUNDED_TASKS, rng.beta(p * k, (1 - p) * k, (trials, n_seeds))) / BOUNDED_TASKS
 
-    def covered(interval, truth):
-        _, lo, hi = interval
-        return float(np.mean((lo <= truth) & (truth <= hi)))
-
     near_0, near_1, other = BOUNDED_RATES
     low, high, below = rates(near_0), rates(near_1), rates(other)
     fast, slow = (np.minimum(rng.normal(mu, sd, (trials, n_seeds)), 1.0) for mu, sd in (CUT_FAST, CUT_SLOW))
     _, lo, _ = linear_combination([slow, fast], [1.0, -1.0])
-    return {"rate near 0": covered(mean_interval(low), near_0),
-            "rate near 1": covered(mean_interval(high), near_1),
-            "difference near 1": covered(linear_combination([high, below], [1.0, -1.0]), near_1 - other),
+    return {"rate near 0": _covered(mean_interval(low), near_0),
+            "rate near 1": _covered(mean_interval(high), near_1),
+            "difference near 1": _covered(linear_combination([high, below], [1.0, -1.0]), near_1 - other),
             "cut counts": float(np.mean(lo <= CUT_SLOW[0] - CUT_FAST[0]))}

@@ -14,7 +14,7 @@ import argparse
 import csv
 import io
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import stats
@@ -61,13 +61,12 @@ class Column:
     bounds: tuple = (None, None)  # the values it can take (stored units): an interval is clipped to them
 
     def within(self, value):
-        """An estimate's interval clipped to ``bounds``. The true value lies inside them, so clipping
-        drops only impossible values and keeps the interval's coverage."""
+        """An estimate's interval clipped to ``bounds`` (`Estimate.clipped`)."""
         if not isinstance(value, Estimate) or self.bounds == (None, None):
             return value
         low = -math.inf if self.bounds[0] is None else self.bounds[0]
         high = math.inf if self.bounds[1] is None else self.bounds[1]
-        return replace(value, lo=min(max(value.lo, low), high), hi=max(min(value.hi, high), low))
+        return value.clipped(low, high)
 
 
 @dataclass
