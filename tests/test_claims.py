@@ -461,6 +461,7 @@ def test_late_slope_is_the_change_across_the_last_fifth_with_each_seed_its_own_l
 def test_a_configuration_still_learning_decides_no_final_level(tmp_path):
     cfg = small_config()
     root = make_results(tmp_path / "r", cfg)
+    _, flat = found(root, cfg)
     for seed in cfg["seeds"]:  # CLARS-DQN's greedy SR still climbs steeply over its last fifth
         run = root / "runs" / "clars_dqn" / f"seed{seed}"
         lines = [json.loads(line) for line in metrics_lines(run)]
@@ -472,6 +473,10 @@ def test_a_configuration_still_learning_decides_no_final_level(tmp_path):
     for row in ("T2-SR", "F2-final-dqn", "F2-optimum", "T3-SR"):
         assert by_row[row].verdict == INC and by_row[row].reason.startswith("still learning: CLARS-DQN"), row
     assert by_row["F3-IDDQN-w0.3"].verdict == R  # rows about other configurations are still decided
+    # The gated rows still say which way they lean: where the same intervals lie with the curves flat.
+    assert flat["T2-SR"].verdict == R and flat["F2-final-dqn"].verdict == R
+    for row in ("T2-SR", "F2-final-dqn"):
+        assert by_row[row].reason.endswith(f"; as measured, {flat[row].reason}: the paper's way"), row
 
 
 def with_moments(group, n: int) -> np.ndarray:

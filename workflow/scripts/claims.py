@@ -191,7 +191,9 @@ A row whose interval is too wide to decide it says which way its mean leans, and
 readings disagree, how many seeds per configuration (benchmark repeats, for a benchmark row) would
 decide it if the means and spreads stayed as measured: the fewest, up to {MOST_SEEDS}, at which the
 interval of every reading would reach one verdict. It is a planning figure, not a result: the next
-seeds' spread will differ.
+seeds' spread will differ. A row that rules 1-5 keep undecided says which way it leans as measured:
+where its interval lies (which a flattened curve could still move), or that it is too wide and where
+its mean lies.
 
 Where the paper's unit is ambiguous ("improves the success rate by 12%": percentage points or
 relative?) the row has both readings, each with "paper in CI"; the row is decided only if the
@@ -499,8 +501,6 @@ class Claims:
         """A row judged by ``kind`` (rules above), unless ``gate`` names why it cannot be. ``n_seeds``:
         the values per group where they are not the pipeline's seeds (benchmark repeats)."""
         n = self.n_seeds if n_seeds is None else n_seeds
-        if gate:
-            return Row(id_, statistic, kind, readings, INCONCLUSIVE, gate)
 
         def verdicts_of(estimates, count: int) -> list[str]:
             verdicts = []
@@ -535,6 +535,9 @@ class Claims:
             return f"; at the measured means and spreads no number of {what} up to {MOST_SEEDS} would decide it"
 
         verdicts = verdicts_at(1.0)
+        if gate:
+            return Row(id_, statistic, kind, readings, INCONCLUSIVE,
+                       gate + self.leaning(kind, verdicts, readings, bounds, no_difference))
         if not verdicts:
             return Row(id_, statistic, kind, readings, INCONCLUSIVE,
                        "interval undefined: a ratio over a mean ≤ 0, or too few values")
@@ -559,6 +562,20 @@ class Claims:
                  ("equivalence", NOT_REPRODUCED): "wholly outside ±δ"}[kind, verdict]
         whose = "each reading's interval" if n_readings > 1 else "the interval"
         return f"{whose} lies {where}"
+
+    @classmethod
+    def leaning(cls, kind, verdicts: list[str], readings, bounds, no_difference: float) -> str:
+        """Which way a row that a gate keeps undecided leans, as measured ('' where its readings are
+        undefined or one-sided bounds, whose intervals say nothing)."""
+        if not verdicts or any(r.bound for r in readings):
+            return ""
+        if len(set(verdicts)) > 1:
+            return "; as measured, its readings disagree"
+        if verdicts[0] == INCONCLUSIVE:
+            return (f"; as measured, the interval is too wide to decide and "
+                    f"{cls.lean(kind, readings[0].estimate, bounds, no_difference)}")
+        side = "the paper's way" if verdicts[0] == REPRODUCED else "against the paper"
+        return f"; as measured, {cls.decided(kind, verdicts[0], len(readings), no_difference)}: {side}"
 
     @staticmethod
     def lean(kind, est: Estimate, bounds, no_difference: float) -> str:
