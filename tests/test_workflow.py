@@ -363,6 +363,34 @@ def test_the_readmes_generated_blocks_are_those_of_the_pinned_results(tmp_path):
         f"{readme}: its bench block differs from {REPO / 'results'}; run verify.py with --fix-readme"]
 
 
+def test_the_readmes_cost_is_that_of_the_runs_own_records(tmp_path):
+    """The cost sentence adds up each run's summary.json training time and each evaluation's
+    benchmark, and projects the paper profile from the steps' ratio."""
+    cfg = yaml.safe_load((REPO / "results" / "config.yaml").read_text(encoding="utf-8"))
+    cfg.update(seeds=[0, 1], total_steps=200000)
+    (tmp_path / "config.yaml").write_text(yaml.safe_dump(cfg), encoding="utf-8")
+    runs = list(pipeline.all_runs(cfg))
+    for i, run in enumerate(runs):
+        for seed in cfg["seeds"]:
+            folder = tmp_path / "runs" / run / f"seed{seed}"
+            folder.mkdir(parents=True)
+            (folder / "summary.json").write_text(json.dumps({"wall": {"total": 1000.0 + 100 * i + seed}}))
+            for layout in cfg["eval_layouts"]:
+                bench = tmp_path / "benchmarks" / "eval" / run / f"seed{seed}" / f"{layout}.tsv"
+                bench.parent.mkdir(parents=True, exist_ok=True)
+                bench.write_text("s\th:m:s\n2.50\t0:00:02\n")
+    n_runs, n_evals = 2 * len(runs), 2 * len(runs) * len(cfg["eval_layouts"])
+    longest = 1000 + 100 * (len(runs) - 1) + 1
+    text = verify.cost_block(tmp_path)
+    assert f"{n_runs} training runs of 1000–{longest} s of one core" in text
+    assert f"{n_evals} evaluations of {2.5 * n_evals:.0f} s in all" in text
+    total = sum(1000.0 + 100 * i + seed for i in range(len(runs)) for seed in (0, 1)) + 2.5 * n_evals
+    assert f"so {total / 2 / 3600:.1f} h of 2 cores" in text
+    paper = pipeline.read_yaml(verify.PAPER_PROFILE)
+    assert f"a run takes {paper['total_steps'] / 200000:g}× as long" in text
+    assert f"make {len(runs) * len(paper['seeds'])} runs" in text
+
+
 def test_learning_md_quotes_its_records_per_seed_values(tmp_path):
     """Every "a / b / c" group in learning.md's prose is its sources' per-seed values; a changed digit,
     or the seeds in another order, is found."""

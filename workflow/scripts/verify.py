@@ -15,10 +15,12 @@ import argparse
 import difflib
 import itertools
 import json
+import math
 import shutil
 import sys
 from pathlib import Path
 
+import numpy as np
 from analysis import Results, ResultsError
 from claims import write_claims
 from pipeline import all_runs, keys_not_read, read_yaml, training_config
@@ -104,12 +106,42 @@ def peer_block(peer: dict) -> str:
             f"SB3's time to reach {s['threshold']} ({ratio['n']} of {len(s['seeds'])} seeds reached it in both).")
 
 
+PAPER_PROFILE = Path(__file__).parents[1] / "profiles" / "paper" / "paper.yaml"
+CLUSTER_CORES = (16, 64, 128)  # one 16-core node, two 32-core nodes, four
+
+
+def cost_block(results: Path) -> str:
+    """What the pinned default run cost, from its jobs' own records (each run's training time in
+    summary.json, a resumed run's parts summed; each evaluation's Snakemake benchmark), and what the
+    paper profile would cost at the same speed."""
+    cfg = read_yaml(results / "config.yaml")
+    runs, seeds = list(all_runs(cfg)), cfg["seeds"]
+    train = np.array([json.loads((results / "runs" / run / f"seed{seed}" / "summary.json").read_text())["wall"]["total"]
+                      for run in runs for seed in seeds])
+    evals = [float((results / "benchmarks" / "eval" / run / f"seed{seed}" / f"{layout}.tsv").read_text()
+                   .splitlines()[1].split("\t")[0]) for run in runs for seed in seeds for layout in cfg["eval_layouts"]]
+    paper = read_yaml(PAPER_PROFILE)
+    factor = paper["total_steps"] / cfg["total_steps"]
+    paper_runs = len(runs) * len(paper["seeds"])
+    median = factor * np.median(train) / 3600
+    waves = "; ".join(f"~{math.ceil(paper_runs / cores) * median:.0f} h on {cores} cores" for cores in CLUSTER_CORES)
+    return (f"What the pinned default run cost, from its jobs' own records: {len(train)} training runs of "
+            f"{train.min():.0f}–{train.max():.0f} s of one core (median {np.median(train):.0f} s; `summary.json`'s "
+            f"training time, a resumed run's parts summed) and {len(evals)} evaluations of {sum(evals):.0f} s in all, "
+            f"so {(train.sum() + sum(evals)) / 2 / 3600:.1f} h of 2 cores, two jobs at a time. These are the times of "
+            f"jobs run over several sessions, some beside other work, not one wall clock. At the `paper` profile's "
+            f"{paper['total_steps']} steps a run takes {factor:g}× as long: its {len(paper['seeds'])} seeds make "
+            f"{paper_runs} runs of {factor * train.min() / 3600:.1f}–{factor * train.max() / 3600:.1f} h of one core, "
+            f"~{factor * train.mean() * paper_runs / 3600:.0f} core-hours, and its training takes as many waves of "
+            f"the median run as the cores need turns: {waves}.")
+
+
 def readme_blocks(results: Path) -> dict[str, str]:
     """What the README shows between its markers, by block name, as generated from ``results``:
     CLAIMS.md's count of verdicts and its verdicts in a line each (on the first screen), the pinned
     Tables 2 and 3, CLAIMS.md's table of each configuration at a glance (where its curriculum got,
     its per-seed final success, whether its curve flattened and by how much it still moved), and the
-    pinned benchmark's and peer check's numbers."""
+    pinned benchmark's and peer check's numbers, and what the pinned run's jobs cost."""
     claims_md = (results / "CLAIMS.md").read_text().splitlines()
     counts = next(i for i, line in enumerate(claims_md) if line.startswith("**"))
     findings = [line.replace("](#", "](results/CLAIMS.md#")
@@ -122,7 +154,7 @@ def readme_blocks(results: Path) -> dict[str, str]:
                    for name in ("bench", "peer"))
     verdict = "\n".join([claims_md[counts], "", *findings, "", "Claim by claim, each row with its interval: "
                                                                "[`results/CLAIMS.md`](results/CLAIMS.md)."])
-    return {"verdict": verdict, "tables": tables,
+    return {"verdict": verdict, "tables": tables, "cost": cost_block(results),
             "runs": "\n".join(claims_md[start:end]), "reached": reached, "bench": bench_block(bench),
             "peer": peer_block(peer)}
 
