@@ -152,8 +152,11 @@ def readme_blocks(results: Path) -> dict[str, str]:
     end = next((i for i in range(start, len(claims_md)) if not claims_md[i].startswith("|")), len(claims_md))
     bench, peer = (json.loads((results / "benchmarks" / f"{name}.json").read_text(encoding="utf-8"))
                    for name in ("bench", "peer"))
-    verdict = "\n".join([claims_md[counts], "", *findings, "", "Claim by claim, each row with its interval: "
-                                                               "[`results/CLAIMS.md`](results/CLAIMS.md)."])
+    cfg = read_yaml(results / "config.yaml")
+    budget = (f"**The verdict at the pinned budget** ({len(all_runs(cfg))} configurations × {len(cfg['seeds'])} "
+              f"seeds × {cfg['total_steps']} environment steps; what limits it: [Results](#results)):")
+    verdict = "\n".join([budget, claims_md[counts], "", *findings, "", "Claim by claim, each row with its interval: "
+                                                                       "[`results/CLAIMS.md`](results/CLAIMS.md)."])
     return {"verdict": verdict, "tables": tables, "cost": cost_block(results),
             "runs": "\n".join(claims_md[start:end]), "reached": reached, "bench": bench_block(bench),
             "peer": peer_block(peer)}
