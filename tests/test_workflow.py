@@ -942,6 +942,24 @@ def test_a_figure_from_networks_has_the_same_bytes_whatever_the_cpus_float_kerne
     assert made["SSE41"] == made["DEFAULT"]
 
 
+def test_staged_says_whether_each_configurations_finished_seeds_have_flattened(tmp_path):
+    import staged
+
+    cfg = staged.wave_config([0, 1])
+    total = cfg["total_steps"]
+    steps = range(0, total + 1, total // 50)
+    shapes = {"dqn": lambda x: 0.9, "iddqn_w0.1": lambda x: 0.5 + 0.5 * x / total}  # +0.1 over the last 20%
+    for run_id, shape in shapes.items():
+        for seed in (0, 1):
+            write_metrics(tmp_path / "runs" / run_id / f"seed{seed}",
+                          [{"episode": i, "env_steps": x, "greedy_success_rate": shape(x)}
+                           for i, x in enumerate(steps)])
+    lines = staged.curves_so_far(tmp_path, cfg, ["dqn/seed0", "dqn/seed1", "iddqn_w0.1/seed1"])
+    assert len(lines) == 2  # configurations with no finished seed are left out
+    assert lines[0].startswith("dqn (seeds 0, 1): greedy SR moved ") and lines[0].endswith(", flat")
+    assert lines[1].startswith("iddqn_w0.1 (seeds 1): greedy SR moved +0.100") and "still learning" in lines[1]
+
+
 def test_staged_lists_the_files_of_finished_runs_only(tmp_path, capsys):
     import staged
 

@@ -2,6 +2,7 @@
 which are done, and the files to commit for them.
 
     python workflow/scripts/staged.py                         # how far the wave is, run by run
+    python workflow/scripts/staged.py --curves                # and each configuration's late slope so far
     git add $(python workflow/scripts/staged.py --files)      # every finished run's files, none in progress
 
 A run counts as finished when its summary.json and its evaluation on every layout exist; its files
@@ -15,6 +16,8 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+from analysis import Results
 from pipeline import all_runs, read_yaml
 
 REPO = Path(__file__).resolve().parents[2]
@@ -42,9 +45,31 @@ def finished_files(staging: Path, run_id: str, seed: int, layouts: list[str]) ->
             benchmarks / "train" / run_id / f"seed{seed}.tsv", benchmarks / "eval" / run_id / f"seed{seed}"]
 
 
+def curves_so_far(staging: Path, config: dict, done: list[str]) -> list[str]:
+    """Per configuration, over its finished seeds: has its curve flattened (the criterion CLAIMS.md
+    gates on, `analysis.late_slope`), and w·r_η's spread over the actions where it shapes."""
+    lines = []
+    for run_id in all_runs(config):
+        seeds = [seed for seed in config["seeds"] if f"{run_id}/seed{seed}" in done]
+        if not seeds:
+            continue
+        res = Results(staging, {**config, "seeds": seeds})
+        slope = res.late_slope(run_id)
+        line = (f"{run_id} (seeds {', '.join(map(str, seeds))}): greedy SR moved {slope.change:+.3f} "
+                f"[{slope.lo:+.3f}, {slope.hi:+.3f}] over the last {slope.steps:,.0f} steps, {slope.verdict}")
+        if res.logged(run_id, "w_r_spread"):
+            spread = [res.final_w_r_spread()(run_id, seed) for seed in seeds]
+            if np.nanmax(spread) > 0:
+                line += f"; w·r_η spread {' / '.join(f'{v:.3f}' for v in spread)} (λ3 = {config['step_penalty']:g})"
+        lines.append(line)
+    return lines
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--files", action="store_true", help="print the finished runs' files (for git add)")
+    parser.add_argument("--curves", action="store_true",
+                        help="also each configuration's late slope (and ARS's spread) over its finished seeds")
     parser.add_argument("--seeds", type=int, nargs="+", help="the wave's seeds (default: decisive.yaml's)")
     parser.add_argument("--staging", type=Path, help="the staging folder (default: decisive.yaml's results_dir)")
     args = parser.parse_args(argv)
@@ -63,6 +88,8 @@ def main(argv=None):
     total = len(all_runs(config)) * len(config["seeds"])
     print(f"{staging}: {len(done)} of {total} runs finished and evaluated "
           f"(seeds {', '.join(map(str, config['seeds']))}){': ' if done else ''}{', '.join(done)}")
+    if args.curves:
+        print("\n".join(curves_so_far(staging, config, done)))
 
 
 if __name__ == "__main__":
