@@ -14,8 +14,9 @@
 #   3. `snakemake --cores 2` makes the rollouts, tables, figures, CLAIMS.md and PROVENANCE.json from
 #      results/ (it must train nothing: check with `snakemake -n` first).
 # Finished runs are committed as they come (`python workflow/scripts/staged.py` says how far the
-# wave is, with `--curves` whether each configuration's finished seeds have flattened; `git add $(python workflow/scripts/staged.py --files)` stages every finished run's files
-# and none in progress); a killed job resumes from its checkpoint (git ignores checkpoints).
+# wave is, with `--curves` whether each configuration's finished seeds have flattened;
+# `git add $(python workflow/scripts/staged.py --files)` stages every finished run's files and none
+# in progress); a killed job resumes from its checkpoint (git ignores checkpoints).
 cores: 2                 # each training job takes 1 core and owns it for ~40-60 minutes here
 printshellcmds: true
 show-failed-logs: true
