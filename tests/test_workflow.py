@@ -389,6 +389,9 @@ def test_the_readmes_cost_is_that_of_the_runs_own_records(tmp_path):
     paper = pipeline.read_yaml(verify.PAPER_PROFILE)
     assert f"a run takes {paper['total_steps'] / 200000:g}× as long" in text
     assert f"make {len(runs) * len(paper['seeds'])} runs" in text
+    (tmp_path / "runs" / runs[0] / "seed1" / "summary.json").write_text("{}")
+    with pytest.raises(analysis.ResultsError, match=f"{runs[0]}/seed1/summary.json: no job time in it"):
+        verify.cost_block(tmp_path)
 
 
 def test_learning_md_quotes_its_records_per_seed_values(tmp_path):

@@ -114,12 +114,19 @@ def cost_block(results: Path) -> str:
     """What the pinned default run cost, from its jobs' own records (each run's training time in
     summary.json, a resumed run's parts summed; each evaluation's Snakemake benchmark), and what the
     paper profile would cost at the same speed."""
+    def seconds(path: Path, parse) -> float:
+        try:
+            return float(parse(path.read_text(encoding="utf-8")))
+        except (OSError, ValueError, KeyError, IndexError) as err:
+            raise ResultsError(f"{path}: no job time in it ({type(err).__name__}: {err})") from None
+
     cfg = read_yaml(results / "config.yaml")
     runs, seeds = list(all_runs(cfg)), cfg["seeds"]
-    train = np.array([json.loads((results / "runs" / run / f"seed{seed}" / "summary.json").read_text())["wall"]["total"]
-                      for run in runs for seed in seeds])
-    evals = [float((results / "benchmarks" / "eval" / run / f"seed{seed}" / f"{layout}.tsv").read_text()
-                   .splitlines()[1].split("\t")[0]) for run in runs for seed in seeds for layout in cfg["eval_layouts"]]
+    train = np.array([seconds(results / "runs" / run / f"seed{seed}" / "summary.json",
+                              lambda text: json.loads(text)["wall"]["total"]) for run in runs for seed in seeds])
+    evals = [seconds(results / "benchmarks" / "eval" / run / f"seed{seed}" / f"{layout}.tsv",
+                     lambda text: text.splitlines()[1].split("\t")[0])  # Snakemake's benchmark: "s" first
+             for run in runs for seed in seeds for layout in cfg["eval_layouts"]]
     paper = read_yaml(PAPER_PROFILE)
     factor = paper["total_steps"] / cfg["total_steps"]
     paper_runs = len(runs) * len(paper["seeds"])
@@ -212,7 +219,7 @@ def main(argv=None):
     parser.add_argument("--tmp", required=True, help="scratch folder for the re-derived files (emptied first)")
     parser.add_argument("--readme", default=None, help="also check this README's generated blocks (readme_blocks: "
                         "the verdict count, what the runs reached, Tables 2 and 3, the configurations' table, "
-                        "the benchmark and the peer check)")
+                        "the benchmark, the peer check and the pinned run's cost)")
     parser.add_argument("--fix-readme", action="store_true", help="rewrite that copy from the pinned tables")
     parser.add_argument("--learning", type=Path, help="also check the per-seed numbers this learning.md quotes "
                         "against the study's records and peer.json beside it (quoted.py)")
