@@ -381,7 +381,7 @@ def test_the_readmes_cost_is_that_of_the_runs_own_records(tmp_path):
                 bench.write_text("s\th:m:s\n2.50\t0:00:02\n")
     n_runs, n_evals = 2 * len(runs), 2 * len(runs) * len(cfg["eval_layouts"])
     longest = 1000 + 100 * (len(runs) - 1) + 1
-    text = verify.cost_block(tmp_path)
+    text = verify.cost_block(tmp_path, cfg)
     assert f"{n_runs} training runs of 1000–{longest} s of one core" in text
     assert f"{n_evals} evaluations of {2.5 * n_evals:.0f} s in all" in text
     total = sum(1000.0 + 100 * i + seed for i in range(len(runs)) for seed in (0, 1)) + 2.5 * n_evals
@@ -391,7 +391,7 @@ def test_the_readmes_cost_is_that_of_the_runs_own_records(tmp_path):
     assert f"make {len(runs) * len(paper['seeds'])} runs" in text
     (tmp_path / "runs" / runs[0] / "seed1" / "summary.json").write_text("{}")
     with pytest.raises(analysis.ResultsError, match=f"{runs[0]}/seed1/summary.json: no job time in it"):
-        verify.cost_block(tmp_path)
+        verify.cost_block(tmp_path, cfg)
 
 
 def test_learning_md_quotes_its_records_per_seed_values(tmp_path):

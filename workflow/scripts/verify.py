@@ -110,23 +110,22 @@ PAPER_PROFILE = Path(__file__).parents[1] / "profiles" / "paper" / "paper.yaml"
 CLUSTER_CORES = (16, 64, 128)  # one 16-core node, two 32-core nodes, four
 
 
-def cost_block(results: Path) -> str:
+def cost_block(results: Path, cfg: dict) -> str:
     """What the pinned default run cost, from its jobs' own records (each run's training time in
     summary.json, a resumed run's parts summed; each evaluation's Snakemake benchmark), and what the
-    paper profile would cost at the same speed."""
+    paper profile would cost at the same speed. ``cfg``: the folder's config.yaml."""
     def seconds(path: Path, parse) -> float:
         try:
             return float(parse(path.read_text(encoding="utf-8")))
         except (OSError, ValueError, KeyError, IndexError) as err:
             raise ResultsError(f"{path}: no job time in it ({type(err).__name__}: {err})") from None
 
-    cfg = read_yaml(results / "config.yaml")
     runs, seeds = list(all_runs(cfg)), cfg["seeds"]
     train = np.array([seconds(results / "runs" / run / f"seed{seed}" / "summary.json",
                               lambda text: json.loads(text)["wall"]["total"]) for run in runs for seed in seeds])
-    evals = [seconds(results / "benchmarks" / "eval" / run / f"seed{seed}" / f"{layout}.tsv",
-                     lambda text: text.splitlines()[1].split("\t")[0])  # Snakemake's benchmark: "s" first
-             for run in runs for seed in seeds for layout in cfg["eval_layouts"]]
+    evals = np.array([seconds(results / "benchmarks" / "eval" / run / f"seed{seed}" / f"{layout}.tsv",
+                              lambda text: text.splitlines()[1].split("\t")[0])  # Snakemake's benchmark: "s" first
+                      for run in runs for seed in seeds for layout in cfg["eval_layouts"]])
     paper = read_yaml(PAPER_PROFILE)
     factor = paper["total_steps"] / cfg["total_steps"]
     paper_runs = len(runs) * len(paper["seeds"])
@@ -134,8 +133,8 @@ def cost_block(results: Path) -> str:
     waves = "; ".join(f"~{math.ceil(paper_runs / cores) * median:.0f} h on {cores} cores" for cores in CLUSTER_CORES)
     return (f"What the pinned default run cost, from its jobs' own records: {len(train)} training runs of "
             f"{train.min():.0f}–{train.max():.0f} s of one core (median {np.median(train):.0f} s; `summary.json`'s "
-            f"training time, a resumed run's parts summed) and {len(evals)} evaluations of {sum(evals):.0f} s in all, "
-            f"so {(train.sum() + sum(evals)) / 2 / 3600:.1f} h of 2 cores, two jobs at a time. These are the times of "
+            f"training time, a resumed run's parts summed) and {len(evals)} evaluations of {evals.sum():.0f} s in all, "
+            f"so {(train.sum() + evals.sum()) / 2 / 3600:.1f} h of 2 cores, two jobs at a time. These are the times of "
             f"jobs run over several sessions, some beside other work, not one wall clock. At the `paper` profile's "
             f"{paper['total_steps']} steps a run takes {factor:g}× as long: its {len(paper['seeds'])} seeds make "
             f"{paper_runs} runs of {factor * train.min() / 3600:.1f}–{factor * train.max() / 3600:.1f} h of one core, "
@@ -164,7 +163,7 @@ def readme_blocks(results: Path) -> dict[str, str]:
               f"seeds × {cfg['total_steps']} environment steps; what limits it: [Results](#results)):")
     verdict = "\n".join([budget, claims_md[counts], "", *findings, "", "Claim by claim, each row with its interval: "
                                                                        "[`results/CLAIMS.md`](results/CLAIMS.md)."])
-    return {"verdict": verdict, "tables": tables, "cost": cost_block(results),
+    return {"verdict": verdict, "tables": tables, "cost": cost_block(results, cfg),
             "runs": "\n".join(claims_md[start:end]), "reached": reached, "bench": bench_block(bench),
             "peer": peer_block(peer)}
 
