@@ -3,6 +3,7 @@ keys it names replace the defaults), then ``--set`` overrides; checked against t
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import jsonschema
@@ -24,6 +25,14 @@ class ConfigError(ClarsError):
 
 def _schema() -> dict:
     return yaml.safe_load(SCHEMA.read_text())
+
+
+def schema_range(name: str) -> tuple[float, float]:
+    """(minimum, maximum) that the schema allows a key or a definition (``grid_size``, ``seed``): the
+    one source of a range that a command-line option shares with the config."""
+    schema = _schema()
+    spec = schema["properties"].get(name) or schema["definitions"][name]
+    return spec.get("minimum", -math.inf), spec.get("maximum", math.inf)
 
 
 def validate(config: dict, source: str | Path) -> dict:

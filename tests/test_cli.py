@@ -36,6 +36,29 @@ def test_unknown_method_is_rejected(tmp_path, capsys):
     exit_2(["train", "ppo", "--seed", "0", "--out", str(tmp_path / "r")], capsys, "invalid choice", "clars_dqn")
 
 
+@pytest.mark.parametrize("argv, needle", [
+    (["train", "dqn", "--seed", "-1"], "argument --seed: -1 is not from 0 to 4294967295"),
+    (["train", "dqn", "--seed", str(2**70)], "is not from 0 to"),  # numpy and torch take 32 bits
+    (["train", "dqn", "--seed", "one"], "'one' is not an integer"),
+    (["train", "dqn", "--seed", "0", "--threads", "0"], "argument --threads: 0 is not at least 1"),
+    (["evaluate", "--checkpoint", "r", "--map", "blank", "--n-tasks", "2", "--seed", "-1"], "argument --seed"),
+    (["record", "--checkpoint", "r", "--map", "blank", "--seed", "-1"], "argument --seed"),
+    (["bench", "--steps", "0"], "argument --steps: 0 is not at least 1"),  # 0 once meant the default
+    (["bench", "--repeats", "0"], "argument --repeats: 0 is not at least 1"),
+])
+def test_an_integer_out_of_its_range_is_a_usage_error(tmp_path, capsys, argv, needle):
+    exit_2([*argv, "--out", str(tmp_path / "r")], capsys, needle)
+    assert not (tmp_path / "r").exists()
+
+
+def test_a_seeds_range_is_the_config_schemas(tmp_path, capsys):
+    config = tmp_path / "seeds.yaml"
+    config.write_text(f"seeds: [0, {2**32}]\n")
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--config", str(config)], capsys,
+           "seeds.yaml: seeds.1:")
+    exit_2(["train", "dqn", "--seed", str(2**32), "--out", str(tmp_path / "r")], capsys, f"to {2**32 - 1}")
+
+
 def test_switches_belong_to_clars_dqn_only(tmp_path, capsys):
     exit_2(["train", "dqn", "--no-per", "--seed", "0", "--out", str(tmp_path / "r"), *TINY], capsys, "--no-per")
 

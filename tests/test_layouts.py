@@ -110,6 +110,9 @@ def test_committed_task_sets_are_valid(name):
     assert (tasks[:, 4] >= np.abs(tasks[:, 0] - tasks[:, 2]) + np.abs(tasks[:, 1] - tasks[:, 3])).all()
 
 
-def test_cli_maps_rejects_tiny_grids(tmp_path):
-    with pytest.raises(mapfile.MapError, match="at least 8x8"):
-        layouts.cli_maps(argparse.Namespace(out=str(tmp_path), size=4))
+@pytest.mark.parametrize("size", [0, 4, 129])  # 0 once meant the default; larger than any run's grid_size
+def test_cli_maps_rejects_grids_the_layouts_or_a_run_cannot_have(tmp_path, size):
+    need = f"--size {size}: the layouts need a grid of at least 8x8 and at most 128x128"
+    with pytest.raises(mapfile.MapError, match=need):
+        layouts.cli_maps(argparse.Namespace(out=str(tmp_path), size=size))
+    assert not any(tmp_path.iterdir())

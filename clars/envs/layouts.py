@@ -58,7 +58,7 @@ from pathlib import Path
 
 import numpy as np
 
-from clars.config import REPO_ROOT
+from clars.config import REPO_ROOT, schema_range
 from clars.envs import mapfile, oracle
 
 DEFAULT_SIZE = 16
@@ -376,9 +376,11 @@ def cli_maps(args) -> int:
     <out>/layouts.png (a trial run never touches the paper's figure).
     """
     out = Path(getattr(args, "out", None) or mapfile.MAPS_DIR)
-    size = int(getattr(args, "size", None) or DEFAULT_SIZE)
-    if size < 8:
-        raise mapfile.MapError(f"--size {size}: the layouts need a grid of at least 8x8")
+    size = DEFAULT_SIZE if getattr(args, "size", None) is None else int(args.size)
+    largest = int(schema_range("grid_size")[1])  # no run trains on a larger grid
+    if not 8 <= size <= largest:
+        raise mapfile.MapError(f"--size {size}: the layouts need a grid of at least 8x8 and at most "
+                               f"{largest}x{largest} (grid_size's limit)")
     figure = FIGURE_PATH if out.resolve() == mapfile.MAPS_DIR.resolve() else out / "layouts.png"
     maps = write_all(out, size=size)
     plot_layouts(figure, maps)

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import math
 import sys
 
 from clars import __version__, algos
 from clars.algos import CLARS_PARTS, METHODS, REFERENCE_METHODS
+from clars.config import schema_range
 from clars.envs.mapfile import MAX_SIDE
 from clars.errors import ClarsError
 from clars.tools.tensorboard import EVERY
@@ -100,6 +102,20 @@ def cmd_bench(args):
     cli_bench(args)
 
 
+def integer(least: float = 1, most: float = math.inf):
+    """An option's type: an integer in [least, most], else argparse's one-line usage error."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if not least <= value <= most:
+            limit = f"at least {least}" if most == math.inf else f"from {least} to {most}"
+            raise argparse.ArgumentTypeError(f"{value} is not {limit}")
+        return value
+    return parse
+
+
 class OneLineParser(argparse.ArgumentParser):
     """Usage errors (an unknown method, a missing option) as one line, like every other error."""
 
@@ -110,6 +126,7 @@ class OneLineParser(argparse.ArgumentParser):
 def parser() -> argparse.ArgumentParser:
     # The module docstring, plain text (no markup), is the top-level help: its title and its rule on errors.
     title, errors = __doc__.strip().split("\n\n")[:2]
+    a_seed = integer(*schema_range("seed"))  # the config schema's range for a seed: what numpy and torch take
     top = OneLineParser(prog="clars", description=title, epilog=errors)
     top.add_argument("--version", action="version", version=f"clars {__version__}")
     sub = top.add_subparsers(dest="command", required=True)
@@ -132,7 +149,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("method", choices=[*METHODS, *REFERENCE_METHODS],
                    help="one of the paper's methods, or a reference method: "
                         + ", ".join(f"{name}, {label}" for name, label in REFERENCE_METHODS.items()))
-    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--seed", type=a_seed, required=True)
     p.add_argument("--out", required=True, help="run folder")
     p.add_argument("--config", default=None, help="config file whose keys replace the defaults of workflow/config.yaml")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key")
@@ -140,7 +157,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--no-per", action="store_true", help="clars_dqn with uniform instead of prioritized replay")
     p.add_argument("--no-cl", action="store_true", help="clars_dqn without curriculum (= ARS-DQN)")
     p.add_argument("--resume", action="store_true", help="continue from --out's last checkpoint, if any")
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1: one core per run)")
+    p.add_argument("--threads", type=integer(), default=1, help="torch threads (default 1: one core per run)")
     p.add_argument("--device", choices=("cpu", "cuda", "auto"), default=None, help="shortcut for --set device=...")
     p.add_argument("--tensorboard", action="store_true",
                    help="also write TensorBoard curves into --out/tensorboard/ as the run goes (needs the "
@@ -164,7 +181,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--map", required=True, help="layout name or .map path")
     p.add_argument("--tasks", default=None, help="tasks CSV (default: the map's own .tasks.csv)")
     p.add_argument("--n-tasks", type=int, default=None, help="draw this many random tasks instead")
-    p.add_argument("--seed", type=int, default=0, help="seed for --n-tasks")
+    p.add_argument("--seed", type=a_seed, default=0, help="seed for --n-tasks")
     p.add_argument("--out", default=None, help="write the result JSON here")
     p.set_defaults(func=cmd_evaluate)
 
@@ -177,7 +194,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--episodes", type=int, default=3,
                    help="episodes: the first N tasks of the map's .tasks.csv, or N random tasks for a map "
                         "without one (default %(default)s)")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--seed", type=a_seed, default=0,
                    help="seed for the random tasks of a map without a task set (default %(default)s)")
     p.add_argument("--out", required=True, help="the recording to write (ends in .rrd)")
     p.set_defaults(func=cmd_record)
@@ -190,9 +207,9 @@ def parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_replay)
 
     p = sub.add_parser("bench", help="training cost of every method side by side; --peer: our DQN against SB3's")
-    p.add_argument("--steps", type=int, default=None,
+    p.add_argument("--steps", type=integer(), default=None,
                    help="environment steps per run (default 10000; with --peer: the config's total_steps)")
-    p.add_argument("--repeats", type=int, default=None,
+    p.add_argument("--repeats", type=integer(), default=None,
                    help="repeats, each training every method with seed = repeat (default 3); with --peer: seeds 0..N-1")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a config key in every run")
     p.add_argument("--out", default=None,

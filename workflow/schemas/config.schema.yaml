@@ -5,6 +5,7 @@ additionalProperties: false
 definitions:
   pos_int: {type: integer, minimum: 1}
   nonneg_int: {type: integer, minimum: 0}
+  seed: {type: integer, minimum: 0, maximum: 4294967295}  # 32 bits: what numpy and torch both take
   pos_num: {type: number, exclusiveMinimum: 0}
   nonneg_num: {type: number, minimum: 0}
   unit: {type: number, minimum: 0, maximum: 1}
@@ -63,7 +64,7 @@ properties:
   her_k: {$ref: "#/definitions/pos_int"}
   her_reward: {enum: [environment, reward_only]}
   her_collisions: {enum: [keep, relabel]}
-  seeds: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/nonneg_int"}}
+  seeds: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/seed"}}
   reference_methods: {type: array, uniqueItems: true, items: {type: string}}
   sensitivity_weights: {type: array, minItems: 1, uniqueItems: true, items: {$ref: "#/definitions/nonneg_num"}}
   eval_layouts: {type: array, minItems: 1, items: {$ref: "#/definitions/layout"}}
