@@ -15,7 +15,7 @@ import os
 import sys
 from pathlib import Path
 
-from snakemake.utils import min_version, validate
+from snakemake.utils import min_version
 
 min_version("9.0")
 
@@ -37,8 +37,11 @@ configfile: "workflow/config.yaml"
 report: "workflow/report/workflow.rst"  # `snakemake --report report.html`: the tables, figures and CLAIMS.md, captioned
 
 
-pipeline.retype_cli_lists(config)
-validate(config, "workflow/schemas/config.schema.yaml")
+try:  # a config the workflow cannot run stops here, in one line
+    pipeline.check_config(config, pipeline.config_sources(workflow))
+except pipeline.ConfigError as err:
+    print(f"snakemake: error: {err}", file=sys.stderr)
+    sys.exit(2)
 
 
 include: "workflow/rules/common.smk"

@@ -840,18 +840,20 @@ def test_snakemake_lint_finds_only_what_the_readme_explains():
     assert {where for where, lint in found if lint != conda} == {"rule run_config"}
 
 
-def test_a_config_failing_the_schema_stops_before_any_job(tmp_path):
-    out = snakemake("--config", "total_steps=0", f"results_dir={tmp_path}/results", f"figures_dir={tmp_path}/fig")
-    assert out.returncode != 0
-    assert "total_steps" in out.stderr and "less than the minimum of 1" in out.stderr
+@pytest.mark.parametrize("setting, problem", [
+    ("total_steps=0", "total_steps: 0 is less than the minimum of 1"),
+    (f"seeds=[0,{2**32}]", f"seeds.1: {2**32} is greater than the maximum of {2**32 - 1}"),
+    ("reference_methods=[sarsa]", "reference_methods: 'sarsa' is not a reference method (one of: her_dqn)"),
+    ("eval_layouts=[fishbone,fishbon]", "layout 'fishbon': no map of that name with its task set in maps/"),
+    ("eval_layouts=[maps/fishbone]", "layout 'maps/fishbone': no map of that name"),  # a name, not a path
+])
+def test_a_config_the_workflow_cannot_run_stops_before_any_job_in_one_line(tmp_path, setting, problem):
+    out = snakemake("--config", setting, f"results_dir={tmp_path}/results", f"figures_dir={tmp_path}/fig")
+    assert out.returncode == 2, out.stderr
+    errors = [line for line in out.stderr.splitlines() if "error" in line.lower()]
+    assert len(errors) == 1 and "Traceback" not in out.stderr, out.stderr
+    assert errors[0].startswith(f"snakemake: error: workflow/config.yaml + --config: {problem}"), errors
     assert not any(tmp_path.iterdir())
-
-
-def test_an_unknown_reference_method_stops_before_any_job(tmp_path):
-    out = snakemake("-n", "--config", "reference_methods=[sarsa]", f"results_dir={tmp_path}/results",
-                    f"figures_dir={tmp_path}/fig")
-    assert out.returncode != 0
-    assert "reference_methods: 'sarsa' is not a reference method (one of: her_dqn)" in out.stdout + out.stderr
 
 
 @pytest.mark.slow

@@ -2,24 +2,14 @@
 
 import re
 
-from snakemake.exceptions import WorkflowError
-
 R = config["results_dir"].rstrip("/")  # per-run outputs, tables, CLAIMS.md, logs, benchmarks
 F = config["figures_dir"].rstrip("/")
 SEEDS = config["seeds"]
 LAYOUTS = config["eval_layouts"]
-try:
-    RUNS = pipeline.all_runs(config)  # run id -> pipeline.Run, every configuration once
-except ValueError as err:  # an unknown reference method
-    raise WorkflowError(str(err)) from None
+RUNS = pipeline.all_runs(config)  # run id -> pipeline.Run, every configuration once
 MAIN = pipeline.main_runs(config)  # method -> Run of the paper's comparison (CLAIMS.md)
 COMPARED = pipeline.compared_runs(config)  # MAIN, then the reference methods (Tables 2-3, Figure 2, rollouts)
 ROLLOUT_SEED = SEEDS[0]
-
-for _layout in [*LAYOUTS, config["train_map"], *config["curriculum_stages"]]:
-    if not re.fullmatch(r"[A-Za-z0-9_]+", _layout):
-        raise WorkflowError(f"config: layout {_layout!r}: the pipeline takes layout names from maps/ "
-                            "(a .map path works for clars train and clars evaluate by hand)")
 
 BASE_CONFIG = pipeline.read_yaml("workflow/config.yaml")  # its key order is results/config.yaml's
 

@@ -9,6 +9,8 @@ run is which. It imports no torch: Snakemake loads it on every invocation.
 from __future__ import annotations
 
 import json
+import os
+import re
 import shlex
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,6 +24,8 @@ from clars.algos import (  # noqa: F401  (BASELINES: for the scripts)
     REFERENCE_METHODS,
     keys_not_read,
 )
+from clars.config import ConfigError, validate
+from clars.envs.mapfile import MAPS_DIR
 from clars.io import METRICS  # noqa: F401  (the train rule's output name)
 
 # The methods' names in the tables: the paper's, in the order of its tables, then the reference
@@ -99,7 +103,7 @@ def reference_runs(config: dict) -> dict[str, Run]:
     """The methods the paper lacks that the config's ``reference_methods`` names, by method."""
     unknown = [m for m in config["reference_methods"] if m not in REFERENCE_METHODS]
     if unknown:
-        raise ValueError(f"config: reference_methods: {unknown[0]!r} is not a reference method "
+        raise ValueError(f"reference_methods: {unknown[0]!r} is not a reference method "
                          f"(one of: {', '.join(REFERENCE_METHODS)})")
     return {m: Run(m, m) for m in config["reference_methods"]}
 
@@ -147,6 +151,33 @@ def unseen_layouts(config: dict) -> list[str]:
 
 
 # ---- config plumbing ---------------------------------------------------------------------------
+
+
+def config_sources(workflow) -> str:
+    """Where Snakemake's config came from, for an error to name, in the order each layers over the
+    last: the workflow's config file, those of --configfile (or a profile), then --config."""
+    given = [Path(f).absolute() for f in workflow.config_settings.configfiles]
+    own = [f for f in workflow.configfiles if Path(f).absolute() not in given]
+    files = [os.path.relpath(f) if Path(f).absolute().is_relative_to(Path.cwd()) else str(f) for f in [*own, *given]]
+    return " + ".join(files + (["--config"] if workflow.config_settings.config else []))
+
+
+def check_config(config: dict, source: str) -> None:
+    """Raise ConfigError (one line naming ``source``) for a config the workflow cannot run, before
+    any job: the schema's rules, then what a schema cannot say (each layout a map with its task set
+    in maps/, each reference method one that exists)."""
+    retype_cli_lists(config)
+    validate(config, source)
+    for layout in dict.fromkeys([*config["eval_layouts"], config["train_map"], *config["curriculum_stages"]]):
+        if not (re.fullmatch(r"\w+", layout, re.ASCII)
+                and all((MAPS_DIR / f"{layout}{suffix}").is_file() for suffix in (".map", ".tasks.csv"))):
+            raise ConfigError(f"{source}: layout {layout!r}: no map of that name with its task set in maps/ (the "
+                              "pipeline takes layout names from there; a .map path works for clars train and clars "
+                              "evaluate by hand)")
+    try:
+        all_runs(config)
+    except ValueError as err:
+        raise ConfigError(f"{source}: {err}") from None
 
 
 def read_yaml(path) -> dict:
