@@ -472,6 +472,7 @@ def test_a_configuration_still_learning_decides_no_final_level(tmp_path):
     _, by_row = found(root, cfg)
     for row in ("T2-SR", "F2-final-dqn", "F2-optimum", "T3-SR"):
         assert by_row[row].verdict == INC and by_row[row].reason.startswith("still learning: CLARS-DQN"), row
+        assert "; its measured change itself lies beyond that, which more seeds cannot flatten" in by_row[row].reason
     assert by_row["F3-IDDQN-w0.3"].verdict == R  # rows about other configurations are still decided
     # The gated rows still say which way they lean: where the same intervals lie with the curves flat.
     assert flat["T2-SR"].verdict == R and flat["F2-final-dqn"].verdict == R
@@ -500,6 +501,23 @@ def seeds_said(reason: str) -> int | None:
     """The seed count an undecided row's reason names (None: no number would)."""
     said = reason.split("at the measured means and spreads ")[1]
     return None if said.startswith("no number") else int(said.split()[0])
+
+
+def test_a_curve_not_shown_flat_says_how_many_seeds_would_show_it_flat():
+    steps = np.arange(0, 100001, 4000)
+    rng = np.random.default_rng(5)
+    noisy = [(steps, 0.8 + 0.03 * rng.standard_normal(len(steps))) for _ in range(3)]  # flat, 5 noisy points each
+    slope = analysis.late_slope(noisy, 100000)
+    assert slope.verdict == "undecided" and abs(slope.change) < analysis.FLAT_CHANGE
+    # The projection is the fit of more seeds like these: each seed twice gives the half-width it projects for 6
+    twice = analysis.late_slope(noisy * 2, 100000)
+    assert twice.change == pytest.approx(slope.change)
+    assert slope.half_width_at(6) == pytest.approx((twice.hi - twice.lo) / 2, rel=0.03)
+    more = slope.seeds_to_flatten(claims.MOST_SEEDS)
+    assert abs(slope.change) + slope.half_width_at(more) <= analysis.FLAT_CHANGE
+    assert abs(slope.change) + slope.half_width_at(more - 1) > analysis.FLAT_CHANGE and more == 7
+    rising = [(steps, 0.5 * steps / 100000 + 0.06 * rng.standard_normal(len(steps))) for _ in range(3)]
+    assert analysis.late_slope(rising, 100000).seeds_to_flatten(claims.MOST_SEEDS) is None  # a longer run's work
 
 
 def test_an_undecided_row_says_how_many_seeds_would_decide_it(synthetic):

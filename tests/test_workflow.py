@@ -953,16 +953,19 @@ def test_staged_says_whether_each_configurations_finished_seeds_have_flattened(t
     cfg = staged.wave_config([0, 1])
     total = cfg["total_steps"]
     steps = range(0, total + 1, total // 50)
-    shapes = {"dqn": lambda x: 0.9, "iddqn_w0.1": lambda x: 0.5 + 0.5 * x / total}  # +0.1 over the last 20%
+    shapes = {"dqn": lambda x: 0.9, "iddqn_w0.1": lambda x: 0.5 + 0.5 * x / total,  # +0.1 over the last 20%
+              "eppe_dqn": lambda x: 0.8 + 0.1 * ((x * 50 // total - 45.5) ** 2 < 10)}  # level late, but noisy
     for run_id, shape in shapes.items():
         for seed in (0, 1):
             write_metrics(tmp_path / "runs" / run_id / f"seed{seed}",
                           [{"episode": i, "env_steps": x, "greedy_success_rate": shape(x)}
                            for i, x in enumerate(steps)])
-    lines = staged.curves_so_far(tmp_path, cfg, ["dqn/seed0", "dqn/seed1", "iddqn_w0.1/seed1"])
-    assert len(lines) == 2  # configurations with no finished seed are left out
+    lines = staged.curves_so_far(tmp_path, cfg, ["dqn/seed0", "dqn/seed1", "iddqn_w0.1/seed1", "eppe_dqn/seed0"])
+    assert len(lines) == 3  # configurations with no finished seed are left out
     assert lines[0].startswith("dqn (seeds 0, 1): greedy SR moved ") and lines[0].endswith(", flat")
-    assert lines[1].startswith("iddqn_w0.1 (seeds 1): greedy SR moved +0.100") and "still learning" in lines[1]
+    assert lines[1].startswith("iddqn_w0.1 (seeds 1): greedy SR moved +0.100") and lines[1].endswith("still learning")
+    assert lines[2].startswith("eppe_dqn (seeds 0): ") and "undecided (" in lines[2], lines[2]
+    assert lines[2].endswith(" seeds like these would show it flat)")  # more seeds would; the rising curve's could not
 
 
 def test_staged_lists_the_files_of_finished_runs_only(tmp_path, capsys):

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import json
+import math
 import sys
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -93,6 +94,8 @@ LATE_FRACTION = 0.2  # the last fifth of a run's environment steps
 # steps: one progress evaluation (100 tasks) has a binomial error of ~0.03-0.05, which leaves a
 # 5-seed interval of a 400000-step run's late change about ±0.03 wide for a truly flat curve.
 FLAT_CHANGE = 0.04
+# A planning count (how many seeds would decide a row, or show a curve flat) looks this far.
+MOST_SEEDS = 100
 
 
 @dataclass(frozen=True)
@@ -105,11 +108,29 @@ class Slope:
     hi: float
     n_evaluations: int
     steps: float  # the stretch of environment steps it is measured over
+    n_seeds: int
 
     @property
     def flattened(self) -> bool:
         """The interval lies inside ±FLAT_CHANGE: the curve neither rose nor fell by more than that."""
         return bool(-FLAT_CHANGE <= self.lo and self.hi <= FLAT_CHANGE)
+
+    def seeds_to_flatten(self, most: int) -> int | None:
+        """The fewest seeds, more than this fit's and at most ``most``, at which this change with its
+        measured spread would have an interval inside ±FLAT_CHANGE, each new seed bringing as many
+        evaluations as each has now (the slope's variance falls as 1/seeds): a planning figure, as
+        CLAIMS.md's other seed counts are. None where no number would: more seeds narrow the
+        interval but do not move the change, so one beyond ±FLAT_CHANGE needs a longer run."""
+        if not abs(self.change) < FLAT_CHANGE:
+            return None
+        return next((k for k in range(self.n_seeds + 1, most + 1)
+                     if abs(self.change) + self.half_width_at(k) <= FLAT_CHANGE), None)
+
+    def half_width_at(self, seeds: int) -> float:
+        """The 95% half-width this fit would have with ``seeds`` seeds like its own."""
+        per_seed = self.n_evaluations / self.n_seeds
+        se = (self.hi - self.lo) / 2 / float(stats.t_quantile(0.975, self.n_evaluations - self.n_seeds - 1))
+        return float(stats.t_quantile(0.975, per_seed * seeds - seeds - 1)) * se * math.sqrt(self.n_seeds / seeds)
 
     @property
     def verdict(self) -> str:
@@ -128,7 +149,7 @@ def late_slope(curves, total_steps: int) -> Slope:
         x, y = np.asarray(steps, np.float64), np.asarray(rate, np.float64)
         late = x > (1 - LATE_FRACTION) * total_steps
         if late.sum() < 3:
-            return Slope(float("nan"), float("nan"), float("nan"), 0, stretch)
+            return Slope(float("nan"), float("nan"), float("nan"), 0, stretch, n_seeds)
         own = np.zeros((late.sum(), n_seeds))
         own[:, k] = 1.0
         columns.append(np.column_stack([x[late] / stretch, own]))  # slope = change across the stretch
@@ -139,7 +160,7 @@ def late_slope(curves, total_steps: int) -> Slope:
     residual = y - design @ coef
     cov = residual @ residual / df * np.linalg.inv(design.T @ design)
     half = float(stats.t_quantile(0.975, df)) * float(np.sqrt(cov[0, 0]))
-    return Slope(float(coef[0]), float(coef[0] - half), float(coef[0] + half), len(y), stretch)
+    return Slope(float(coef[0]), float(coef[0] - half), float(coef[0] + half), len(y), stretch, n_seeds)
 
 
 def moving_average(x: np.ndarray, window: int) -> np.ndarray:

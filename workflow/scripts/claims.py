@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import stats
 import yaml
-from analysis import FLAT_CHANGE, LATE_FRACTION, Estimate, Results, read_benchmark
+from analysis import FLAT_CHANGE, LATE_FRACTION, MOST_SEEDS, Estimate, Results, read_benchmark
 from paper import PAPER
 from pipeline import (
     ABLATION_LABELS,
@@ -62,7 +62,6 @@ MAGNITUDE_FACTOR = 2.0  # a magnitude claim holds within a factor of 2 of the pa
 COMPARABLE_PERCENT = 10.0  # "comparable" times: within ±10% of each other (the paper gives no margin)
 EXACT_TOLERANCE = 0.05  # a deterministic ratio within 5% of the paper's
 COVERAGE_SEEDS = (3, 5, 10)  # seed counts at which CLAIMS.md reports the intervals' measured coverage
-MOST_SEEDS = 100  # an undecided row says how many seeds would decide it, looking this far
 INF = math.inf
 UNIT = (0.0, 1.0)  # the values a success rate or an SPL can take
 
@@ -193,7 +192,9 @@ decide it if the means and spreads stayed as measured: the fewest, up to {MOST_S
 interval of every reading would reach one verdict. It is a planning figure, not a result: the next
 seeds' spread will differ. A row that rules 1-5 keep undecided says which way it leans as measured:
 where its interval lies (which a flattened curve could still move), or that it is too wide and where
-its mean lies.
+its mean lies. One that rule 5 keeps undecided also says how many seeds would show that curve flat
+at its measured change and spread, the same planning figure; none can where the measured change
+itself lies beyond ±{FLAT_CHANGE:g}: that curve needs a longer run.
 
 Where the paper's unit is ambiguous ("improves the success rate by 12%": percentage points or
 relative?) the row has both readings, each with "paper in CI"; the row is decided only if the
@@ -477,9 +478,16 @@ class Claims:
             slope = self.res.late_slope(run.id)
             if not slope.flattened:
                 cause = "still learning" if slope.verdict == "still learning" else "not shown flat"
+                more = slope.seeds_to_flatten(MOST_SEEDS)
+                if more:
+                    plan = f"at its measured change and spread {more} seeds would show it flat"
+                elif abs(slope.change) >= FLAT_CHANGE:
+                    plan = "its measured change itself lies beyond that, which more seeds cannot flatten"
+                else:
+                    plan = f"at its measured change and spread no number of seeds up to {MOST_SEEDS} would show it flat"
                 return (f"{cause}: {self.label(run)}'s greedy SR on {self.train_map} moved "
                         f"{slope.change:+.3f} [{slope.lo:+.3f}, {slope.hi:+.3f}] over the last {slope.steps:,.0f} "
-                        f"steps of its run, not inside ±{FLAT_CHANGE:g}")
+                        f"steps of its run, not inside ±{FLAT_CHANGE:g}; {plan}")
         return ""
 
     def label(self, run) -> str:

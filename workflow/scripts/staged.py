@@ -17,7 +17,7 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from analysis import Results
+from analysis import MOST_SEEDS, Results
 from pipeline import all_runs, read_yaml
 
 REPO = Path(__file__).resolve().parents[2]
@@ -57,6 +57,8 @@ def curves_so_far(staging: Path, config: dict, done: list[str]) -> list[str]:
         slope = res.late_slope(run_id)
         line = (f"{run_id} (seeds {', '.join(map(str, seeds))}): greedy SR moved {slope.change:+.3f} "
                 f"[{slope.lo:+.3f}, {slope.hi:+.3f}] over the last {slope.steps:,.0f} steps, {slope.verdict}")
+        if not slope.flattened and (more := slope.seeds_to_flatten(MOST_SEEDS)):
+            line += f" ({more} seeds like these would show it flat)"
         if res.logged(run_id, "w_r_spread"):
             spread = [res.final_w_r_spread()(run_id, seed) for seed in seeds]
             if np.nanmax(spread) > 0:
