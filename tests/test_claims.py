@@ -379,6 +379,12 @@ def test_a_run_that_never_reaches_the_target_counts_as_its_length(tmp_path):
     # and the difference is shown as the bound it is, not as an interval
     reading = by_row["F4c-CL-efficiency"].readings[0]
     assert reading.bound == "≥" and claims.measured(reading).startswith("≥ ") and "[" not in claims.measured(reading)
+    # a bound on the side claimed faster could overturn the row: undecided, in the same words
+    run = root / "runs" / "clars_dqn" / "seed0"
+    write_metrics(run, [{**record, "greedy_success_rate": 0.1} if "greedy_success_rate" in record else record
+                        for record in map(json.loads, metrics_lines(run))])
+    _, by_row = found(root, cfg)
+    assert by_row["F2-efficiency-iddqn"].reason == "target not reached: CLARS-DQN reached it in 2/3 seeds"
 
 
 def test_cost_claims_without_a_controlled_benchmark_are_not_tested(tmp_path):

@@ -643,22 +643,21 @@ class Claims:
         row = self.row(id_, statistic, "direction", [Reading("", unit, est, bound=bound)], gate)
         if gate:
             return row
-        missed = [f"{self.label(run)} in {sum(reached[run])}/{self.n_seeds} seeds"
-                  for run in (faster, slower) if cut[run]]
+        def reached_in(run) -> str:
+            return f"{self.label(run)} reached it in {sum(reached[run])}/{self.n_seeds} seeds"
+
+        missed = "; ".join(reached_in(run) for run in (faster, slower) if cut[run])
         if not any(reached[faster]) and not any(reached[slower]):
             row.verdict, row.reason = INCONCLUSIVE, "target not reached: by no run of either configuration"
         elif row.verdict != INCONCLUSIVE:
             needed = faster if row.verdict == REPRODUCED else slower  # the side whose bound could overturn it
             if not all(reached[needed]):
-                row.verdict, row.reason = INCONCLUSIVE, (f"target not reached: {self.label(needed)} in "
-                                                         f"{sum(reached[needed])}/{self.n_seeds} seeds")
+                row.verdict, row.reason = INCONCLUSIVE, f"target not reached: {reached_in(needed)}"
             elif missed:  # the side cut off can only move the true difference further the same way
-                row.reason += (", counting the runs that never got there as their length (" + "; ".join(
-                    f"{self.label(run)} reached it in {sum(reached[run])}/{self.n_seeds} seeds"
-                    for run in (faster, slower) if cut[run]) + "): their true counts are longer, which moves the "
-                    "difference further the same way")
+                row.reason += (f", counting the runs that never got there as their length ({missed}): their true "
+                               "counts are longer, which moves the difference further the same way")
         elif missed:  # an interval around a bound says nothing: the bound's side is what is known
-            row.reason = "target not reached: " + "; ".join(missed)
+            row.reason = f"target not reached: {missed}"
         return row
 
     def stage_steps(self, run, seed: int, stage: int) -> tuple[float, bool]:
