@@ -599,6 +599,41 @@ def test_episode_curve_smooths_over_episodes_and_skips_episodes_without_the_valu
     assert figures.episode_curve({**columns, "v": np.full(5, np.nan)}, "v", window=2)[0].tolist() == []
 
 
+def test_fig_on_train_map_counts_a_curriculum_run_from_its_first_episode_on_the_training_map(tmp_path):
+    cfg = small_config()
+    root = make_results(tmp_path / "r", cfg)
+    res = Results(root, cfg)
+    clars, dqn = pipeline.main_runs(cfg)["clars_dqn"], pipeline.main_runs(cfg)["dqn"]
+    entries = [res.train_map_entry(clars, seed) for seed in res.seeds]
+    assert entries == [next(c["env_steps"] for c in res.summary("clars_dqn", seed)["stage_changes"]
+                            if c["map"] == cfg["train_map"]) for seed in res.seeds]
+    assert [res.train_map_entry(dqn, seed) for seed in res.seeds] == [0.0] * len(res.seeds)
+
+    def drawn(label):
+        fig = figures.fig_on_train_map(Results(root, cfg))
+        line = next(line for line in fig.axes[0].get_lines() if line.get_label() == label)
+        figures.plt.close(fig)
+        return line.get_xdata(), line.get_ydata()
+
+    # CLARS-DQN's mean over the seeds from each one's entry, over the steps on fishbone every seed has
+    x, y = drawn("CLARS-DQN")
+    on_map = []
+    for seed, entry in zip(res.seeds, entries, strict=True):
+        columns = res.metrics("clars_dqn", seed)
+        at = ~np.isnan(columns["greedy_success_rate"]) & (columns["env_steps"] >= entry)
+        on_map.append((columns["env_steps"][at] - entry, columns["greedy_success_rate"][at]))
+    assert (x[0], x[-1]) == pytest.approx((max(s[0] for s, _ in on_map), min(s[-1] for s, _ in on_map)))
+    assert y == pytest.approx(np.mean([np.interp(x, s, v) for s, v in on_map], axis=0))
+    assert (drawn("DQN")[0][0], drawn("DQN")[0][-1]) == pytest.approx(seeds_span(res, dqn, "greedy_success_rate"))
+    # a seed that never reached the training map is left out, and the label says so
+    path = root / "runs" / "clars_dqn" / "seed0" / "summary.json"
+    summary = json.loads(path.read_text())
+    summary["stage_changes"] = summary["stage_changes"][:-1]
+    path.write_text(json.dumps(summary))
+    x, y = drawn(f"CLARS-DQN (2 of 3 seeds reached {cfg['train_map']})")
+    assert y == pytest.approx(np.mean([np.interp(x, s, v) for s, v in on_map[1:]], axis=0))
+
+
 def test_a_run_without_greedy_evaluations_is_named(tmp_path):
     cfg = small_config(seeds=[0], eval_every=10**6)  # longer than the run: no evaluation
     root = make_results(tmp_path / "r", cfg)

@@ -93,6 +93,7 @@ FIGURE_INPUTS = {
     "fig3_weight_sensitivity": curves(r for by_w in SENSITIVITY.values() for r in by_w.values()),
     "fig4_ablation": curves(ABLATION.values()),
     "fig_greedy_success": curves(COMPARED.values()),
+    "fig_on_train_map": curves(COMPARED.values()),
     "fig_w_r_in": curves(ARS_SENSITIVITY),
     "fig_intrinsic_reward": [*(f for run in [ABLATION["full"], *ARS_SENSITIVITY] for f in FIRST_SEED_MODELS[run.id]),
                              pipeline.map_file(config["train_map"]), pipeline.tasks_file(config["train_map"])],

@@ -226,6 +226,15 @@ class Results:
             raise ResultsError(f"{path}: {OLD_RUN}")
         return summary
 
+    def train_map_entry(self, run, seed: int) -> float | None:
+        """The environment step at which ``run``'s seed began training on the training map: 0 without a
+        curriculum, the curriculum's change to that map otherwise (summary.json), None if it never did."""
+        train_map, stages = self.config["train_map"], self.config["curriculum_stages"]
+        if not run.has_curriculum or stages[0] == train_map:
+            return 0.0
+        changes = self.summary(run.id, seed).get("stage_changes", [])
+        return next((float(c["env_steps"]) for c in changes if c["map"] == train_map), None)
+
     def eval(self, run_id: str, seed: int, layout: str) -> dict:
         return self._json(self.root / "eval" / run_id / f"seed{seed}" / f"{layout}.json")
 

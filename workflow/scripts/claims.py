@@ -386,8 +386,7 @@ class Claims:
         return entries
 
     def reached_train_map(self, run, seed: int) -> bool:
-        changes = self.res.summary(run.id, seed).get("stage_changes", [])
-        return self.train_map in [self.cfg["curriculum_stages"][0], *(c["map"] for c in changes)]
+        return self.res.train_map_entry(run, seed) is not None
 
     def converged(self, run, seed: int) -> bool:
         return self.res.eval(run.id, seed, self.train_map)["success_rate"] >= SOLVED_SR

@@ -1,4 +1,4 @@
-"""The paper's Figures 2-4 and five of ours, from a results folder, each as PNG and PDF.
+"""The paper's Figures 2-4 and six of ours, from a results folder, each as PNG and PDF.
 
     python workflow/scripts/figures.py fig2_rewards --results results --config results/config.yaml --out paper_figures
 
@@ -20,7 +20,8 @@ A curriculum run trains on easier maps before the training map. Its curve is dot
 its seeds train on an earlier stage's map and solid on the last one; a seed's moving average starts
 afresh at each of its stage changes, and while its seeds train on different maps the figure draws
 each seed thinly instead of a mean across maps. A tick on the x-axis marks each stage change of
-each seed.
+each seed. ``fig_on_train_map`` instead counts a curriculum run's steps from its first episode on
+the training map, so that its seeds are aligned there.
 """
 
 from __future__ import annotations
@@ -304,6 +305,45 @@ def fig_greedy_success(res: Results):
     return fig
 
 
+def fig_on_train_map(res: Results):
+    """The greedy success rate on the training map against the steps each run has trained on that map:
+    a curriculum run counted from its first episode there, so its seeds are aligned on one map and
+    the curve says what the easier maps gave it a head start of, against what they cost (Figure 2's
+    steps). A seed that never reached the training map is left out, and its label says so."""
+    cfg = res.config
+    train_map, n = cfg["train_map"], len(res.seeds)
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    for label, run, color in main_curves(cfg):
+        curves = []
+        for seed in res.seeds:
+            entry = res.train_map_entry(run, seed)
+            if entry is not None:
+                steps, rate = episode_curve(res.metrics(run.id, seed), "greedy_success_rate", window=1)
+                on = steps >= entry
+                curves.append((steps[on] - entry, rate[on]))
+        if len(curves) < n:
+            label += f" ({len(curves)} of {n} seeds reached {train_map})"
+        if not curves:
+            ax.plot([], [], color=color, lw=1.4, label=label)
+            continue
+        grid, values = common_grid(curves)
+        mean, lo, hi = band(values)
+        if len(curves) > 1:
+            ax.fill_between(grid, np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0), color=color, alpha=0.2, lw=0)
+        ax.plot(grid, mean, color=color, lw=1.4, label=label)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel(f"environment steps on {train_map} (sum over the {cfg['n_envs']} copies), a curriculum run's "
+                  f"counted from its first episode there")
+    ax.xaxis.set_major_formatter(EngFormatter(sep=""))
+    ax.grid(alpha=0.3)
+    ax.set_ylabel(f"greedy success rate on {train_map}\n(its first {cfg['eval_tasks']} fixed tasks)")
+    ax.set_title(f"Greedy success rate on {train_map} against the steps trained on {train_map}\n(a curriculum's "
+                 f"steps on its easier maps left out, which Figure 2 counts; {_subtitle(res)}, cut to [0, 1])",
+                 fontsize=9)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+    return fig
+
+
 def fig_w_r_in(res: Results):
     """The scale of the learned shaping term w·r_in over training, at each w (the paper's claim:
     r_η adapts so that w·R_η stays about the same whatever w): its signed episode mean, and how far
@@ -496,6 +536,7 @@ DRAW = {  # figure name: the function that builds its Figure from a Results
     "fig3_weight_sensitivity": fig3,
     "fig4_ablation": fig4,
     "fig_greedy_success": fig_greedy_success,
+    "fig_on_train_map": fig_on_train_map,
     "fig_w_r_in": fig_w_r_in,
     "fig_intrinsic_reward": fig_intrinsic_reward,
     "fig_trajectories": fig_trajectories,

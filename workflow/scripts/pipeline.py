@@ -38,7 +38,7 @@ TABLES = ("table2_training", "table3_unseen", "table4_time", "table5_ars_breakdo
           "table7_ablation", "table_s1_weight_sensitivity")
 TABLE_FORMATS = ("md", "csv", "tex")
 FIGURES = ("fig2_rewards", "fig2_rewards_total", "fig3_weight_sensitivity", "fig4_ablation",
-           "fig_greedy_success", "fig_w_r_in", "fig_intrinsic_reward", "fig_trajectories")
+           "fig_greedy_success", "fig_on_train_map", "fig_w_r_in", "fig_intrinsic_reward", "fig_trajectories")
 FIGURE_FORMATS = ("png", "pdf")
 # rliable's aggregates beside Table 3 (workflow/scripts/rliable_report.py, its own extra): written by
 # the `rliable` target (`snakemake --cores 1 rliable`), which the default target does not include.
