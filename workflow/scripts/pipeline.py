@@ -25,7 +25,6 @@ from clars.algos import (  # noqa: F401  (BASELINES: for the scripts)
     keys_not_read,
 )
 from clars.config import ConfigError, validate
-from clars.envs.mapfile import MAPS_DIR
 from clars.io import METRICS  # noqa: F401  (the train rule's output name)
 
 # The methods' names in the tables: the paper's, in the order of its tables, then the reference
@@ -170,7 +169,7 @@ def check_config(config: dict, source: str) -> None:
     validate(config, source)
     for layout in dict.fromkeys([*config["eval_layouts"], config["train_map"], *config["curriculum_stages"]]):
         if not (re.fullmatch(r"\w+", layout, re.ASCII)
-                and all((MAPS_DIR / f"{layout}{suffix}").is_file() for suffix in (".map", ".tasks.csv"))):
+                and all(Path(f).is_file() for f in (map_file(layout), tasks_file(layout)))):  # the rules' inputs
             raise ConfigError(f"{source}: layout {layout!r}: no map of that name with its task set in maps/ (the "
                               "pipeline takes layout names from there; a .map path works for clars train and clars "
                               "evaluate by hand)")
