@@ -123,10 +123,31 @@ def seed_curves(res: Results, run_id: str, key: str, window: int, transform=None
         if not len(curve[0]):
             raise ResultsError(f"{metrics_path(res.run_dir(run_id, seed))}: no episode has {key}")
         curves.append(curve)
+    return run_grid(res, run_id, curves)
+
+
+def run_grid(res: Results, run_id: str, curves: list):
+    """`common_grid` of one run's seed curves; seeds that do not overlap are a ResultsError naming the run."""
     try:
         return common_grid(curves)
     except ValueError as err:
         raise ResultsError(f"{res.root}/runs/{run_id}: {err}") from None
+
+
+def clipped_band(curves: np.ndarray, bounds: tuple[float, float] | None):
+    """`band`, its interval cut to ``bounds``, the values the quantity can take (None: no cut)."""
+    mean, lo, hi = band(curves)
+    if bounds is not None:
+        lo, hi = np.clip(lo, *bounds), np.clip(hi, *bounds)
+    return mean, lo, hi
+
+
+def plot_band(ax, grid, curves, color, label, bounds):
+    """The mean of (seeds, points) ``curves`` as one line, with its `clipped_band` (none with one seed)."""
+    mean, lo, hi = clipped_band(curves, bounds)
+    if len(curves) > 1:
+        ax.fill_between(grid, lo, hi, color=color, alpha=0.2, lw=0)
+    ax.plot(grid, mean, color=color, lw=1.4, label=label)
 
 
 def stage_changes(res: Results, run_id: str) -> list[np.ndarray]:
@@ -171,15 +192,11 @@ def plot_runs(ax, res: Results, runs: list, key: str = "return_ex", transform=No
     any_curriculum = any_plain = any_mixed = False
     for label, run, color in runs:
         grid, curves = seed_curves(res, run.id, key, window, transform)
-        mean, lo, hi = band(curves)
-        if bounds is not None:  # an interval cut to the values the quantity can take
-            lo, hi = np.clip(lo, *bounds), np.clip(hi, *bounds)
         if not run.has_curriculum:
             any_plain = True
-            if len(curves) > 1:  # one seed has no interval
-                ax.fill_between(grid, lo, hi, color=color, alpha=0.2, lw=0)
-            ax.plot(grid, mean, color=color, lw=1.4, label=label)
+            plot_band(ax, grid, curves, color, label, bounds)
         else:
+            mean, lo, hi = clipped_band(curves, bounds)
             any_curriculum = True
             changes = stage_changes(res, run.id)
             on = seed_stages(changes, grid)  # (seeds, points): the stage each seed trains on
@@ -320,17 +337,14 @@ def fig_on_train_map(res: Results):
             if entry is not None:
                 steps, rate = episode_curve(res.metrics(run.id, seed), "greedy_success_rate", window=1)
                 on = steps >= entry
-                curves.append((steps[on] - entry, rate[on]))
+                if on.any():  # an entry after the last evaluation leaves nothing to draw on the map
+                    curves.append((steps[on] - entry, rate[on]))
         if len(curves) < n:
             label += f" ({len(curves)} of {n} seeds reached {train_map})"
         if not curves:
             ax.plot([], [], color=color, lw=1.4, label=label)
             continue
-        grid, values = common_grid(curves)
-        mean, lo, hi = band(values)
-        if len(curves) > 1:
-            ax.fill_between(grid, np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0), color=color, alpha=0.2, lw=0)
-        ax.plot(grid, mean, color=color, lw=1.4, label=label)
+        plot_band(ax, *run_grid(res, run.id, curves), color, label, bounds=(0.0, 1.0))
     ax.set_ylim(-0.02, 1.02)
     ax.set_xlabel(f"environment steps on {train_map} (sum over the {cfg['n_envs']} copies), a curriculum run's "
                   f"counted from its first episode there")
