@@ -6,6 +6,7 @@ Timings are never asserted: a shared machine makes them noisy."""
 
 import argparse
 import json
+import tempfile
 import warnings
 
 import gymnasium
@@ -241,10 +242,14 @@ def test_time_ratio_is_ours_over_sb3():
     assert bench.first_reaching(evaluations, 0.95) is None
 
 
-def test_peer_check_end_to_end(peer, tmp_path):
+def test_peer_check_end_to_end(peer, tmp_path, monkeypatch):
     steps = bench.QUICK_STEPS
     cfg = quick_config()
-    result = bench.run_peer(cfg, steps, [0], tmp_path)
+    temp = tmp_path / "temp"
+    temp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(temp))
+    result = bench.run_peer(cfg, steps, [0], tmp_path / "runs")
+    assert not any(temp.iterdir()), "the peer check leaves nothing in the temp dir"
     assert result["settings"]["map"] == "blank" and result["settings"]["sb3_arguments"]["n_steps"] == cfg["n_step"]
     for key in ("ours", "sb3"):
         [run] = result[key]["runs"]

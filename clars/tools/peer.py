@@ -18,6 +18,7 @@ import numpy as np
 import torch
 from stable_baselines3 import DQN
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.logger import Logger
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
@@ -89,8 +90,11 @@ def sb3_model(cfg: dict, seed: int, map_name: str) -> DQN:
     envs = DummyVecEnv([lambda: make_env(cfg, map_name)] * cfg["n_envs"])
     policy = {"features_extractor_class": GridCNNExtractor, "net_arch": [],
               "features_extractor_kwargs": {"height": cfg["grid_size"], "width": cfg["grid_size"]}}
-    return DQN("MlpPolicy", envs, policy_kwargs=policy, seed=seed, device=str(training_device(cfg)), verbose=0,
-               **sb3_settings(cfg))
+    model = DQN("MlpPolicy", envs, policy_kwargs=policy, seed=seed, device=str(training_device(cfg)), verbose=0,
+                **sb3_settings(cfg))
+    # SB3's default logger makes an empty SB3-<time> folder in the temp dir on every learn(), even at verbose 0.
+    model.set_logger(Logger(folder=None, output_formats=[]))
+    return model
 
 
 def greedy(model: DQN):
