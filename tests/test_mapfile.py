@@ -93,6 +93,8 @@ def test_errors_without_a_line(tmp_path):
         mapfile.read_map(tmp_path)  # a folder
     with pytest.raises(MapError, match="no free cell"):
         mapfile.read_map(write(tmp_path, "type octile\nheight 1\nwidth 2\nmap\n@T\n"))
+    with pytest.raises(MapError, match=r"one\.map: the map has one free cell: a task needs a start and a different"):
+        mapfile.read_map(write(tmp_path, "type octile\nheight 1\nwidth 2\nmap\n.T\n", "one.map"))
     split = write(tmp_path, "type octile\nheight 3\nwidth 3\nmap\n.@.\n@@@\n...\n")
     with pytest.raises(MapError, match=r":5: free space is split into 3 regions"):
         mapfile.read_map(split)

@@ -116,7 +116,7 @@ def read_map(path, require_connected: bool = True) -> np.ndarray:
 
     Raises MapError for: a missing or unreadable file, a wrong header, a map over the size limit
     (``MAX_CELLS``, or a file over ``MAX_FILE_BYTES``), a row count or row width that does not match
-    the header, rows of unequal length, an unknown character, a map without a free cell and, when
+    the header, rows of unequal length, an unknown character, a map with fewer than two free cells and, when
     ``require_connected``, free space split into several regions (a task between two regions would
     have no solution).
     """
@@ -143,6 +143,8 @@ def read_map(path, require_connected: bool = True) -> np.ndarray:
     blocked = np.array([[ch in BLOCKED for ch in row] for row in rows], dtype=bool)
     if blocked.all():
         raise _fail(path, None, "the map has no free cell")
+    if (~blocked).sum() == 1:
+        raise _fail(path, None, "the map has one free cell: a task needs a start and a different goal")
     if require_connected:
         labels = oracle.components(blocked)
         if labels.max() > 0:
