@@ -138,3 +138,11 @@ def test_train_then_evaluate_from_the_command_line(tmp_path, capsys):
     assert err.count("\n") == 1 and "warning: total_steps (12) is less than learning_starts" in err, err
     main(["evaluate", "--checkpoint", str(tmp_path / "r"), "--map", "leaf", "--out", str(tmp_path / "leaf.json")])
     assert (tmp_path / "leaf.json").exists() and "leaf: SR" in capsys.readouterr().out
+
+
+def test_a_config_too_large_for_memory_is_one_line_naming_the_file(tmp_path, capsys):
+    config = tmp_path / "big.yaml"
+    config.write_text(f"buffer_size: {10**15}\n")  # a petabyte of replay: beyond any address space
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), "--config", str(config)], capsys,
+           "big.yaml: not enough memory for this config", "buffer_size")
+    assert not (tmp_path / "r").exists()

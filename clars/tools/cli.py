@@ -229,6 +229,13 @@ def main(argv=None):
     except ClarsError as err:
         print(f"clars: error: {err}", file=sys.stderr)
         sys.exit(2)
+    except MemoryError as err:  # numpy's message says how much was asked for; the config says why
+        from clars.config import DEFAULT_CONFIG
+
+        source = getattr(args, "config", None) or DEFAULT_CONFIG
+        print(f"clars: error: {source}: not enough memory for this config ({err}); buffer_size, n_envs and "
+              "batch_size set how much a run holds", file=sys.stderr)
+        sys.exit(2)
     except KeyboardInterrupt:
         sys.exit(130)
 
