@@ -2,12 +2,16 @@
 
 import argparse
 
+import numpy as np
 import pytest
 
 import clars
 from clars.config import load_config
+from clars.envs import mapfile
+from clars.envs.layouts import DEFAULT_SIZE, LAYOUTS, TASK_SEED
 from clars.tools.cli import main, parser
 
+LEAF = LAYOUTS["leaf"](DEFAULT_SIZE)
 TINY = ["--set", "total_steps=12", "--set", "n_envs=2", "--set", "final_eval_tasks=4"]
 
 
@@ -90,6 +94,35 @@ def test_check_map_on_a_malformed_map(tmp_path, capsys):
     bad = tmp_path / "bad.map"
     bad.write_text("type octile\nheight 2\nwidth 3\nmap\n...\n.x.\n")
     exit_2(["check-map", str(bad)], capsys, "bad.map:6", "x")
+
+
+def test_check_map_writes_a_maps_task_set_once(tmp_path, capsys):
+    """--write-tasks draws a task set that `read_tasks` accepts for the map (cells free, shortest
+    lengths right), the same bytes for the same seed, and never replaces one."""
+    path, tasks = tmp_path / "mine.map", tmp_path / "mine.tasks.csv"
+    mapfile.write_map(path, LEAF)
+    main(["check-map", str(path), "--write-tasks", "40"])
+    assert capsys.readouterr().out.splitlines()[1] == f"{tasks}: 40 tasks (seed {TASK_SEED})"
+    assert len(mapfile.read_tasks(tasks, LEAF)) == 40
+    drawn = tasks.read_bytes()
+    exit_2(["check-map", str(path), "--write-tasks", "40", "--seed", "1"], capsys, "mine.tasks.csv: exists already")
+    assert tasks.read_bytes() == drawn
+    tasks.unlink()
+    main(["check-map", str(path), "--write-tasks", "40"])
+    assert tasks.read_bytes() == drawn
+    big = tmp_path / "big.map"
+    mapfile.write_map(big, np.zeros((129, 4), dtype=bool))
+    exit_2(["check-map", str(big), "--write-tasks", "5"], capsys, "big.map: a 129x4 map is larger than any run")
+    assert not (tmp_path / "big.tasks.csv").exists()
+
+
+def test_training_on_a_map_without_its_task_set_stops_before_it_trains(tmp_path, capsys):
+    path = tmp_path / "mine.map"
+    mapfile.write_map(path, LEAF)
+    exit_2(["train", "dqn", "--seed", "0", "--out", str(tmp_path / "r"), *TINY, "--set", "learning_starts=4",
+           "--set", f"train_map={path}"],
+           capsys, "mine.tasks.csv: no such file", f"clars check-map {path} --write-tasks")
+    assert not (tmp_path / "r").exists()
 
 
 def test_check_map_refuses_a_map_over_the_size_limit(tmp_path, capsys):

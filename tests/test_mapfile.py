@@ -147,11 +147,11 @@ def test_load_map_names_and_paths(tmp_path):
 def test_check_map_cli(tmp_path, capsys):
     path = tmp_path / "ok.map"
     mapfile.write_map(path, LAYOUT_MAPS["fishbone"])
-    assert layouts.cli_check_map(argparse.Namespace(path=str(path))) == 0
+    assert layouts.cli_check_map(argparse.Namespace(path=str(path), write_tasks=None)) == 0
     free = int((~LAYOUT_MAPS["fishbone"]).sum())
     assert capsys.readouterr().out == f"{path}: ok {layouts.DEFAULT_SIZE}x{layouts.DEFAULT_SIZE}, {free} free cells\n"
     with pytest.raises(MapError):
-        layouts.cli_check_map(argparse.Namespace(path=str(tmp_path / "absent.map")))
+        layouts.cli_check_map(argparse.Namespace(path=str(tmp_path / "absent.map"), write_tasks=None))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -84,7 +84,7 @@ from clars.training.nets import GridCNN
 from clars.training.replay import PrioritizedReplayBuffer, UniformReplay
 from clars.training.rewards import STORED_AS, intrinsic_reward, spread
 from clars.training.rundir import Latest, RunDir, check_finite, episode_record
-from clars.training.setup import load_stages, seeded, training_device
+from clars.training.setup import load_stages, load_train_map, seeded, training_device
 from clars.training.shaping import RewardTerm
 from clars.training.summary import final_summary, progress_eval
 from clars.training.timing import Timers
@@ -219,7 +219,7 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     rng = seeded(seed)
     size = cfg["grid_size"]
     stages = load_stages(cfg["curriculum_stages"] if switches.cl else [cfg["train_map"]], size)
-    [train_map] = load_stages([cfg["train_map"]], size)  # judged on fishbone, like the baselines
+    train_map = load_train_map(cfg)  # judged on fishbone, like the baselines
     device = training_device(cfg)
 
     learner = QLearner(cfg, device)

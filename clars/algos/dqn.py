@@ -26,7 +26,7 @@ from clars.training.collect import Collector, batch_tensors
 from clars.training.learner import Clock, QLearner
 from clars.training.replay import ReplayBuffer
 from clars.training.rundir import Latest, RunDir, check_finite, episode_record
-from clars.training.setup import load_stages, seeded, training_device
+from clars.training.setup import load_train_map, seeded, training_device
 from clars.training.shaping import RewardTerm
 from clars.training.summary import final_summary, progress_eval
 from clars.training.timing import Timers
@@ -48,7 +48,7 @@ class NoRelabelling:
 def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, shaping: type = None,
           relabelling: type = None) -> dict:
     rng = seeded(seed)
-    stages = load_stages([cfg["train_map"]], cfg["grid_size"])
+    stages = [load_train_map(cfg)]
     shaping = (shaping or RewardTerm)(stages[0], cfg)
     relabelling = (relabelling or NoRelabelling)(stages[0], cfg, rng)
     device = training_device(cfg)

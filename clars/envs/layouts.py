@@ -391,8 +391,19 @@ def cli_maps(args) -> int:
 
 
 def cli_check_map(args) -> int:
-    """``clars check-map PATH``: print "PATH: ok HxW, F free cells" or raise MapError."""
+    """``clars check-map PATH``: print "PATH: ok HxW, F free cells" or raise MapError; with
+    ``--write-tasks N``, also draw the map's fixed task set beside it, as `write_all` draws the layouts'."""
     blocked = mapfile.read_map(args.path)
     h, w = blocked.shape
+    tasks = mapfile.tasks_path(args.path)
+    most = int(schema_range("grid_size")[1])
+    if args.write_tasks and max(h, w) > most:
+        raise mapfile.MapError(f"{args.path}: a {h}x{w} map is larger than any run can train on "
+                               f"(grid_size at most {most}), so it takes no task set")
+    if args.write_tasks and tasks.exists():
+        raise mapfile.MapError(f"{tasks}: exists already (a task set is kept once drawn); remove it to draw another")
     print(f"{args.path}: ok {h}x{w}, {int((~blocked).sum())} free cells")
+    if args.write_tasks:
+        mapfile.write_tasks(tasks, make_tasks(blocked, args.write_tasks, np.random.default_rng(args.seed)))
+        print(f"{tasks}: {args.write_tasks} tasks (seed {args.seed})")
     return 0

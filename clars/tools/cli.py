@@ -14,9 +14,12 @@ import sys
 from clars import __version__, algos
 from clars.algos import CLARS_PARTS, METHODS, REFERENCE_METHODS
 from clars.config import schema_range
+from clars.envs.layouts import TASK_SEED
 from clars.envs.mapfile import MAX_SIDE
 from clars.errors import ClarsError
 from clars.tools.tensorboard import EVERY
+
+MAX_TASKS = 10_000  # check-map --write-tasks: about two minutes of shortest paths on the largest trainable map
 
 
 def cmd_maps(args):
@@ -141,8 +144,12 @@ def parser() -> argparse.ArgumentParser:
         description="Check a MovingAI .map file: its header, row count and widths, characters, at least one "
                     f"free cell, one connected free region, and the size limit ({MAX_SIDE}x{MAX_SIDE} cells). "
                     "Prints 'PATH: ok HxW, F free cells', or one line naming the file, the line and the problem "
-                    "(exit status 2).")
+                    "(exit status 2). --write-tasks draws the map's fixed task set, which training on it needs.")
     p.add_argument("path", help="the .map file")
+    p.add_argument("--write-tasks", type=integer(1, MAX_TASKS), default=None, metavar="N",
+                   help="also draw N random solvable tasks into the map's <name>.tasks.csv beside it, the fixed task "
+                        "set that training on the map and `clars evaluate` use (300 for the eight layouts)")
+    p.add_argument("--seed", type=a_seed, default=TASK_SEED, help="seed for --write-tasks (default %(default)s)")
     p.set_defaults(func=cmd_check_map)
 
     p = sub.add_parser("train", help="train one method and write metrics, summary and model to --out")

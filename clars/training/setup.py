@@ -11,7 +11,7 @@ import numpy as np
 import torch
 
 from clars.envs.gridpath import Rewards
-from clars.envs.mapfile import load_map, map_path
+from clars.envs.mapfile import load_map, map_path, read_tasks, tasks_path
 from clars.errors import ClarsError
 
 
@@ -64,6 +64,18 @@ def load_stages(names, grid_size: int) -> list[Stage]:
             raise ClarsError(f"{path}: map is {blocked.shape[0]}x{blocked.shape[1]}, config grid_size is {grid_size}")
         stages.append(Stage(i, label, blocked, path))
     return stages
+
+
+def load_train_map(cfg: dict) -> Stage:
+    """The map a run is judged on, with its fixed task set checked now rather than at the first
+    evaluation: a map without one would otherwise fail only after the whole run had trained."""
+    [stage] = load_stages([cfg["train_map"]], cfg["grid_size"])
+    tasks = tasks_path(stage.path)
+    if not tasks.exists():
+        raise ClarsError(f"{tasks}: no such file: the training map's fixed evaluation tasks; "
+                         f"draw a set with `clars check-map {stage.path} --write-tasks 300`")
+    read_tasks(tasks, stage.blocked)
+    return stage
 
 
 def obstacle_stack(stages: list[Stage], device: torch.device | str = "cpu") -> torch.Tensor:
