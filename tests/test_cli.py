@@ -47,6 +47,7 @@ def test_unknown_method_is_rejected(tmp_path, capsys):
     (["train", "dqn", "--seed", "0", "--threads", "0"], "argument --threads: 0 is not at least 1"),
     (["evaluate", "--checkpoint", "r", "--map", "blank", "--n-tasks", "2", "--seed", "-1"], "argument --seed"),
     (["record", "--checkpoint", "r", "--map", "blank", "--seed", "-1"], "argument --seed"),
+    (["evaluate", "--checkpoint", "r", "--map", "blank", "--n-tasks", "10001"], "--n-tasks: 10001 is not from 1 to"),
     (["bench", "--steps", "0"], "argument --steps: 0 is not at least 1"),  # 0 once meant the default
     (["bench", "--repeats", "0"], "argument --repeats: 0 is not at least 1"),
 ])

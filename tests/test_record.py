@@ -16,7 +16,7 @@ from clars.envs.layouts import DEFAULT_SIZE
 from clars.envs.mapfile import MAPS_DIR, load_map, read_tasks, write_map
 from clars.tools.cli import main
 from clars.tools.evaluate import load_policy
-from clars.tools.record import record
+from clars.tools.record import RecordingError, record
 from clars.training.nets import GridCNN
 
 WORLD = ("world/map", "world/start", "world/goal", "world/agent", "world/path", "world/action")
@@ -118,12 +118,14 @@ def test_cli_record_and_errors(run, tmp_path, capsys):
     main(["record", "--checkpoint", str(run), "--map", "blank", "--episodes", "1", "--out", str(out)])
     assert out.exists() and "clars replay" in capsys.readouterr().out
     for argv, needle in [(["--out", str(tmp_path / "x.txt")], "must end in .rrd"),
-                         (["--out", str(tmp_path / "y.rrd"), "--episodes", "0"], "at least 1")]:
+                         (["--out", str(tmp_path / "y.rrd"), "--episodes", "0"], "--episodes: 0 is not from 1 to")]:
         with pytest.raises(SystemExit) as exit_info:
             main(["record", "--checkpoint", str(run), "--map", "blank", *argv])
         err = capsys.readouterr().err
         assert exit_info.value.code == 2 and err.count("\n") == 1 and needle in err, err
     assert not (tmp_path / "y.rrd").exists()
+    with pytest.raises(RecordingError, match="--episodes is 0, it must be at least 1"):  # the function's own check
+        record(run, "blank", 0, 0, tmp_path / "y.rrd")
 
 
 def test_replay(run, tmp_path, capsys, monkeypatch):

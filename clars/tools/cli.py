@@ -19,7 +19,7 @@ from clars.envs.mapfile import MAX_SIDE
 from clars.errors import ClarsError
 from clars.tools.tensorboard import EVERY
 
-MAX_TASKS = 10_000  # check-map --write-tasks: about two minutes of shortest paths on the largest trainable map
+MAX_TASKS = 10_000  # the most tasks a command draws or plays: --write-tasks's shortest paths then take ~2 min
 
 
 def cmd_maps(args):
@@ -187,7 +187,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("--checkpoint", required=True, help="run folder holding model.safetensors and summary.json")
     p.add_argument("--map", required=True, help="layout name or .map path")
     p.add_argument("--tasks", default=None, help="tasks CSV (default: the map's own .tasks.csv)")
-    p.add_argument("--n-tasks", type=int, default=None, help="draw this many random tasks instead")
+    p.add_argument("--n-tasks", type=integer(1, MAX_TASKS), default=None, help="draw this many random tasks instead")
     p.add_argument("--seed", type=a_seed, default=0, help="seed for --n-tasks")
     p.add_argument("--out", default=None, help="write the result JSON here")
     p.set_defaults(func=cmd_evaluate)
@@ -198,7 +198,7 @@ def parser() -> argparse.ArgumentParser:
                     "a rerun recording, to open with 'clars replay'.")
     p.add_argument("--checkpoint", required=True, help="run folder holding model.safetensors and summary.json")
     p.add_argument("--map", required=True, help="layout name or .map path, of the size the run was trained on")
-    p.add_argument("--episodes", type=int, default=3,
+    p.add_argument("--episodes", type=integer(1, MAX_TASKS), default=3,
                    help="episodes: the first N tasks of the map's .tasks.csv, or N random tasks for a map "
                         "without one (default %(default)s)")
     p.add_argument("--seed", type=a_seed, default=0,
