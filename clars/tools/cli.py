@@ -14,7 +14,7 @@ import sys
 from clars import __version__, algos
 from clars.algos import CLARS_PARTS, METHODS, REFERENCE_METHODS
 from clars.config import schema_range
-from clars.envs.layouts import TASK_SEED
+from clars.envs.layouts import N_TASKS, TASK_SEED
 from clars.envs.mapfile import MAX_SIDE
 from clars.errors import ClarsError
 from clars.tools.tensorboard import EVERY
@@ -148,7 +148,7 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("path", help="the .map file")
     p.add_argument("--write-tasks", type=integer(1, MAX_TASKS), default=None, metavar="N",
                    help="also draw N random solvable tasks into the map's <name>.tasks.csv beside it, the fixed task "
-                        "set that training on the map and `clars evaluate` use (300 for the eight layouts)")
+                        f"set that training on the map and `clars evaluate` use ({N_TASKS} for the eight layouts)")
     p.add_argument("--seed", type=a_seed, default=TASK_SEED, help="seed for --write-tasks (default %(default)s)")
     p.set_defaults(func=cmd_check_map)
 

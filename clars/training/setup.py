@@ -11,6 +11,7 @@ import numpy as np
 import torch
 
 from clars.envs.gridpath import Rewards
+from clars.envs.layouts import N_TASKS
 from clars.envs.mapfile import load_map, map_path, read_tasks, tasks_path
 from clars.errors import ClarsError
 
@@ -73,7 +74,7 @@ def load_train_map(cfg: dict) -> Stage:
     tasks = tasks_path(stage.path)
     if not tasks.exists():
         raise ClarsError(f"{tasks}: no such file: the training map's fixed evaluation tasks; "
-                         f"draw a set with `clars check-map {stage.path} --write-tasks 300`")
+                         f"draw a set with `clars check-map {stage.path} --write-tasks {N_TASKS}`")
     read_tasks(tasks, stage.blocked)
     return stage
 
