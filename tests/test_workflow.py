@@ -875,6 +875,21 @@ def test_snakemake_lint_finds_only_what_the_readme_explains():
     assert {where for where, lint in found if lint != conda} == {"rule run_config"}
 
 
+def test_a_changed_config_remakes_the_results_config_also_without_snakemakes_records(tmp_path):
+    """A fresh clone has no record of the run that made results/config.yaml, so Snakemake's params
+    trigger cannot see a --config change; the tables would be made with the old config."""
+    results, figures = tmp_path / "results", tmp_path / "fig"
+    overrides = {"results_dir": str(results), "figures_dir": str(figures)}
+    results.mkdir()
+    args = ["-n", str(results / "config.yaml"), "--config", *(f"{k}={v}" for k, v in overrides.items())]
+    (results / "config.yaml").write_text(pipeline.config_text({**BASE, **overrides}))
+    out = snakemake(*args)
+    assert out.returncode == 0 and "Nothing to be done" in out.stdout + out.stderr, out.stderr
+    (results / "config.yaml").write_text(pipeline.config_text({**BASE, **overrides, "seeds": [0]}))
+    out = snakemake(*args)
+    assert out.returncode == 0 and job_counts(out.stdout + out.stderr) == {"effective_config": 1, "total": 1}
+
+
 @pytest.mark.parametrize("setting, problem", [
     ("total_steps=0", "total_steps: 0 is less than the minimum of 1"),
     (f"seeds=[0,{2**32}]", f"seeds.1: {2**32} is greater than the maximum of {2**32 - 1}"),

@@ -14,6 +14,19 @@ ROLLOUT_SEED = SEEDS[0]
 BASE_CONFIG = pipeline.read_yaml("workflow/config.yaml")  # its key order is results/config.yaml's
 
 
+def config_changed():
+    """The effective_config rule's input: none while the results' config.yaml holds this config;
+    after a change, a marker touched now, so that the rule (and with it every table, figure and
+    CLAIMS.md) reruns also where Snakemake has no record of the last run (a fresh clone), which its
+    params trigger needs. Snakemake's own folder holds the marker; the rule removes it."""
+    if not pipeline.config_file_stale(config, BASE_CONFIG, f"{R}/config.yaml"):
+        return []
+    marker = Path(".snakemake", "clars", Path(R).relative_to(Path(R).anchor), "config_changed")
+    marker.parent.mkdir(parents=True, exist_ok=True)
+    marker.touch()
+    return [str(marker)]
+
+
 def settled(files):
     """Inputs whose modification time is ignored (Snakemake's ancient): a fresh clone checks files
     out in any order, and committed runs must not look stale because a map was written later.

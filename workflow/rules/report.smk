@@ -5,6 +5,8 @@
 rule effective_config:
     """The config this pipeline ran with, after profile and command-line overrides: what the
     tables, figures and claims read, and what `verify` re-derives them with."""
+    input:
+        config_changed(),
     output:
         f"{R}/config.yaml",
     params:
@@ -12,7 +14,7 @@ rule effective_config:
     log:
         f"{R}/logs/effective_config.log",
     shell:
-        "python workflow/scripts/write_config.py --json {params.config:q} --out {output} > {log} 2>&1"
+        "python workflow/scripts/write_config.py --json {params.config:q} --out {output} > {log} 2>&1 && rm -f {input}"
 
 
 rule tables:

@@ -234,3 +234,19 @@ def config_json(config: dict, order: dict | None = None) -> str:
     """The config as JSON, keys in ``order``'s order (the base file's) and any others after."""
     keys = [*(k for k in (order or {}) if k in config), *(k for k in config if k not in (order or {}))]
     return json.dumps({k: config[k] for k in keys})
+
+
+CONFIG_HEADER = ("# The config this results folder was produced with (workflow/config.yaml after profile and\n"
+                 "# command-line overrides). Written by workflow/scripts/write_config.py; do not edit.\n")
+
+
+def config_text(config: dict) -> str:
+    """The text of a results folder's config.yaml (the effective_config rule's output)."""
+    return CONFIG_HEADER + yaml.safe_dump(config, sort_keys=False, default_flow_style=None, width=100)
+
+
+def config_file_stale(config: dict, order: dict, path) -> bool:
+    """Whether ``path`` (a results folder's config.yaml) exists and holds another config than this
+    one, as the effective_config rule would write it (through its JSON parameter)."""
+    path = Path(path)
+    return path.is_file() and path.read_text(encoding="utf-8") != config_text(json.loads(config_json(config, order)))

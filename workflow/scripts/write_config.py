@@ -10,17 +10,14 @@ from __future__ import annotations
 import argparse
 import json
 
-import yaml
+from pipeline import config_text
 
 from clars.io import atomic_write
-
-HEADER = ("# The config this results folder was produced with (workflow/config.yaml after profile and\n"
-          "# command-line overrides). Written by workflow/scripts/write_config.py; do not edit.\n")
 
 
 def write_config(config: dict, out) -> None:
     """Keys in the config's own order; atomically, so a half-written file never looks complete."""
-    atomic_write(out, HEADER + yaml.safe_dump(config, sort_keys=False, default_flow_style=None, width=100))
+    atomic_write(out, config_text(config))
 
 
 def main(argv=None):
