@@ -906,6 +906,17 @@ def test_a_config_the_workflow_cannot_run_stops_before_any_job_in_one_line(tmp_p
     assert not any(tmp_path.iterdir())
 
 
+def test_a_layout_without_its_task_set_says_how_to_draw_one(tmp_path, monkeypatch):
+    from clars.envs.mapfile import write_map
+
+    monkeypatch.chdir(tmp_path)  # the pipeline's maps/ is relative to the working directory
+    write_map(tmp_path / "maps" / "mine.map", np.zeros((16, 16), dtype=bool))
+    with pytest.raises(pipeline.ConfigError) as err:
+        pipeline.check_config(copy.deepcopy({**BASE, "eval_layouts": ["mine"]}), "src")
+    assert str(err.value) == ("src: layout 'mine': maps/mine.map has no task set beside it; "
+                              "draw one with `clars check-map maps/mine.map --write-tasks 300`")
+
+
 @pytest.mark.slow
 def test_a_reference_method_is_trained_and_recorded_but_never_judged(tmp_path):
     cfg = small_config(reference_methods=["her_dqn"])

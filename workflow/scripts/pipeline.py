@@ -25,6 +25,7 @@ from clars.algos import (  # noqa: F401  (BASELINES: for the scripts)
     keys_not_read,
 )
 from clars.config import ConfigError, validate
+from clars.envs.layouts import N_TASKS
 from clars.io import METRICS  # noqa: F401  (the train rule's output name)
 
 # The methods' names in the tables: the paper's, in the order of its tables, then the reference
@@ -168,8 +169,11 @@ def check_config(config: dict, source: str) -> None:
     retype_cli_lists(config)
     validate(config, source)
     for layout in dict.fromkeys([*config["eval_layouts"], config["train_map"], *config["curriculum_stages"]]):
-        if not (re.fullmatch(r"\w+", layout, re.ASCII)
-                and all(Path(f).is_file() for f in (map_file(layout), tasks_file(layout)))):  # the rules' inputs
+        named = re.fullmatch(r"\w+", layout, re.ASCII)
+        if named and Path(map_file(layout)).is_file() and not Path(tasks_file(layout)).is_file():
+            raise ConfigError(f"{source}: layout {layout!r}: {map_file(layout)} has no task set beside it; draw one "
+                              f"with `clars check-map {map_file(layout)} --write-tasks {N_TASKS}`")
+        if not (named and all(Path(f).is_file() for f in (map_file(layout), tasks_file(layout)))):  # the rules' inputs
             raise ConfigError(f"{source}: layout {layout!r}: no map of that name with its task set in maps/ (the "
                               "pipeline takes layout names from there; a .map path works for clars train and clars "
                               "evaluate by hand)")
