@@ -896,6 +896,7 @@ def test_a_changed_config_remakes_the_results_config_also_without_snakemakes_rec
     ("reference_methods=[sarsa]", "reference_methods: 'sarsa' is not a reference method (one of: her_dqn)"),
     ("eval_layouts=[fishbone,fishbon]", "layout 'fishbon': no map of that name with its task set in maps/"),
     ("eval_layouts=[maps/fishbone]", "layout 'maps/fishbone': no map of that name"),  # a name, not a path
+    ("grid_size=20", "layout 'fishbone': maps/fishbone.map is 16x16, but grid_size is 20"),
 ])
 def test_a_config_the_workflow_cannot_run_stops_before_any_job_in_one_line(tmp_path, setting, problem):
     out = snakemake("--config", setting, f"results_dir={tmp_path}/results", f"figures_dir={tmp_path}/fig")
@@ -906,7 +907,7 @@ def test_a_config_the_workflow_cannot_run_stops_before_any_job_in_one_line(tmp_p
     assert not any(tmp_path.iterdir())
 
 
-def test_a_layout_without_its_task_set_says_how_to_draw_one(tmp_path, monkeypatch):
+def test_a_layout_without_its_task_set_or_malformed_is_one_line(tmp_path, monkeypatch):
     from clars.envs.mapfile import write_map
 
     monkeypatch.chdir(tmp_path)  # the pipeline's maps/ is relative to the working directory
@@ -915,6 +916,10 @@ def test_a_layout_without_its_task_set_says_how_to_draw_one(tmp_path, monkeypatc
         pipeline.check_config(copy.deepcopy({**BASE, "eval_layouts": ["mine"]}), "src")
     assert str(err.value) == ("src: layout 'mine': maps/mine.map has no task set beside it; "
                               "draw one with `clars check-map maps/mine.map --write-tasks 300`")
+    (tmp_path / "maps" / "bad.map").write_text("type octile\nheight 2\nwidth 3\nmap\n...\n.x.\n")
+    (tmp_path / "maps" / "bad.tasks.csv").write_text("")
+    with pytest.raises(pipeline.ConfigError, match=r"^src: layout 'bad': maps/bad\.map:6: unknown character 'x'"):
+        pipeline.check_config(copy.deepcopy({**BASE, "eval_layouts": ["bad"]}), "src")
 
 
 @pytest.mark.slow

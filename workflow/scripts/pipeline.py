@@ -26,6 +26,8 @@ from clars.algos import (  # noqa: F401  (BASELINES: for the scripts)
 )
 from clars.config import ConfigError, validate
 from clars.envs.layouts import N_TASKS
+from clars.envs.mapfile import read_map
+from clars.errors import ClarsError
 from clars.io import METRICS  # noqa: F401  (the train rule's output name)
 
 # The methods' names in the tables: the paper's, in the order of its tables, then the reference
@@ -177,6 +179,13 @@ def check_config(config: dict, source: str) -> None:
             raise ConfigError(f"{source}: layout {layout!r}: no map of that name with its task set in maps/ (the "
                               "pipeline takes layout names from there; a .map path works for clars train and clars "
                               "evaluate by hand)")
+        try:
+            height, width = read_map(map_file(layout)).shape
+        except ClarsError as err:  # a malformed map: its file, line and problem
+            raise ConfigError(f"{source}: layout {layout!r}: {err}") from None
+        if (height, width) != (config["grid_size"], config["grid_size"]):  # every run trains and is judged at one size
+            raise ConfigError(f"{source}: layout {layout!r}: {map_file(layout)} is {height}x{width}, but grid_size is "
+                              f"{config['grid_size']} (`clars maps --size {config['grid_size']}` redraws the layouts)")
     try:
         all_runs(config)
     except ValueError as err:
