@@ -126,6 +126,13 @@ def test_training_on_a_map_without_its_task_set_stops_before_it_trains(tmp_path,
     assert not (tmp_path / "r").exists()
 
 
+def test_a_curriculum_must_end_at_the_map_the_run_is_judged_on(tmp_path, capsys):
+    exit_2(["train", "clars_dqn", "--seed", "0", "--out", str(tmp_path / "r"), *TINY, "--set", "learning_starts=4",
+            "--set", "train_map=leaf"], capsys, "curriculum_stages ends at 'fishbone' but train_map is 'leaf'",
+           "end curriculum_stages at 'leaf'")
+    assert not (tmp_path / "r").exists()
+
+
 def test_check_map_refuses_a_map_over_the_size_limit(tmp_path, capsys):
     huge = tmp_path / "huge.map"
     huge.write_text("type octile\nheight 100000\nwidth 100000\nmap\n" + "." * 100000 + "\n")

@@ -238,7 +238,8 @@ def test_same_seed_same_metrics(small_maps, tmp_path, train):
 def test_resume_after_a_kill_ends_like_an_uninterrupted_run(small_maps, tmp_path, monkeypatch, train):
     two_stages = f"curriculum_stages=[{small_maps}/blank5.map, {small_maps}/racks5.map]"
     cfg = small_config(small_maps, "total_steps=800", "learning_starts=20", "checkpoint_every=160", "train_frequency=4",
-                       "eval_every=100", "curriculum_eval_every=80", "curriculum_threshold=0.0", two_stages)
+                       "eval_every=100", "curriculum_eval_every=80", "curriculum_threshold=0.0", two_stages,
+                       f"train_map={small_maps}/racks5.map")
     whole = train(cfg, 1, tmp_path / "whole")
 
     saved = []

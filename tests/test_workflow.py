@@ -897,6 +897,7 @@ def test_a_changed_config_remakes_the_results_config_also_without_snakemakes_rec
     ("eval_layouts=[fishbone,fishbon]", "layout 'fishbon': no map of that name with its task set in maps/"),
     ("eval_layouts=[maps/fishbone]", "layout 'maps/fishbone': no map of that name"),  # a name, not a path
     ("grid_size=20", "layout 'fishbone': maps/fishbone.map is 16x16, but grid_size is 20"),
+    ("train_map=leaf", "curriculum_stages ends at 'fishbone' but train_map is 'leaf': a curriculum ends at the map"),
 ])
 def test_a_config_the_workflow_cannot_run_stops_before_any_job_in_one_line(tmp_path, setting, problem):
     out = snakemake("--config", setting, f"results_dir={tmp_path}/results", f"figures_dir={tmp_path}/fig")

@@ -5,6 +5,8 @@ nothing heavy: Snakemake loads it on every invocation."""
 
 import importlib
 
+from clars.envs.mapfile import map_path
+
 METHODS = {"dqn": "DQN", "iddqn": "IDDQN", "eppe_dqn": "EPPE-DQN", "count_dqn": "Count-based DQN",
            "clars_dqn": "CLARS-DQN"}
 BASELINES = ("dqn", "iddqn", "eppe_dqn", "count_dqn")
@@ -54,3 +56,13 @@ def keys_not_read(method: str, off=()) -> set[str]:
     the workflow's, the other methods' own keys and the switched-off parts'."""
     return {*PIPELINE_KEYS, *(key for other, keys in OWN_KEYS.items() if other != method for key in keys),
             *(key for part in off for key in PART_KEYS[part])}
+
+
+def curriculum_mismatch(cfg: dict) -> str | None:
+    """What is wrong, if the curriculum does not end at the training map (the map a run trains on
+    last and is judged on); None when it does."""
+    last, judged = cfg["curriculum_stages"][-1], cfg["train_map"]
+    if map_path(last).resolve() == map_path(judged).resolve():
+        return None
+    return (f"curriculum_stages ends at {last!r} but train_map is {judged!r}: a curriculum ends at the map a run is "
+            f"judged on (end curriculum_stages at {judged!r})")

@@ -76,7 +76,8 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from clars.algos import CLARS_PARTS, keys_not_read
+from clars.algos import CLARS_PARTS, curriculum_mismatch, keys_not_read
+from clars.errors import ClarsError
 from clars.training.collect import Collector, Extras, batch_tensors, returns_to_go
 from clars.training.curriculum import Curriculum, greedy_success_rate
 from clars.training.learner import Clock, QLearner, adam, gradient_step
@@ -220,6 +221,8 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     size = cfg["grid_size"]
     stages = load_stages(cfg["curriculum_stages"] if switches.cl else [cfg["train_map"]], size)
     train_map = load_train_map(cfg)  # judged on fishbone, like the baselines
+    if switches.cl and curriculum_mismatch(cfg):
+        raise ClarsError(curriculum_mismatch(cfg))
     device = training_device(cfg)
 
     learner = QLearner(cfg, device)

@@ -22,6 +22,7 @@ from clars.algos import (  # noqa: F401  (BASELINES: for the scripts)
     CLARS_PARTS,
     METHODS,
     REFERENCE_METHODS,
+    curriculum_mismatch,
     keys_not_read,
 )
 from clars.config import ConfigError, validate
@@ -186,6 +187,8 @@ def check_config(config: dict, source: str) -> None:
         if (height, width) != (config["grid_size"], config["grid_size"]):  # every run trains and is judged at one size
             raise ConfigError(f"{source}: layout {layout!r}: {map_file(layout)} is {height}x{width}, but grid_size is "
                               f"{config['grid_size']} (`clars maps --size {config['grid_size']}` redraws the layouts)")
+    if curriculum_mismatch(config):  # every workflow trains CLARS-DQN with its curriculum
+        raise ConfigError(f"{source}: {curriculum_mismatch(config)}")
     try:
         all_runs(config)
     except ValueError as err:
