@@ -12,6 +12,7 @@ import subprocess
 import sys
 import warnings
 from pathlib import Path
+from urllib.parse import quote
 
 import numpy as np
 import pytest
@@ -888,9 +889,10 @@ def test_a_changed_config_remakes_the_results_config_also_without_snakemakes_rec
     (results / "config.yaml").write_text(pipeline.config_text({**BASE, **overrides, "seeds": [0]}))
     out = snakemake(*args)
     assert out.returncode == 0 and job_counts(out.stdout + out.stderr) == {"effective_config": 1, "total": 1}
-    marker = REPO / ".snakemake" / "clars" / results.relative_to(results.anchor) / "config_changed"
+    marker = REPO / ".snakemake" / "clars" / quote(str(results), safe="") / "config_changed"
     assert marker.is_file()  # what made the rule rerun; left by the dry run, which runs no rule to remove it
     marker.unlink()
+    marker.parent.rmdir()
 
 
 @pytest.mark.parametrize("setting, problem", [

@@ -1,6 +1,7 @@
 # Names and paths shared by the rules. Run ids and roles come from workflow/scripts/pipeline.py.
 
 import re
+from urllib.parse import quote
 
 R = config["results_dir"].rstrip("/")  # per-run outputs, tables, CLAIMS.md, logs, benchmarks
 F = config["figures_dir"].rstrip("/")
@@ -21,7 +22,7 @@ def config_changed():
     params trigger needs. Snakemake's own folder holds the marker; the rule removes it."""
     if not pipeline.config_file_stale(config, BASE_CONFIG, f"{R}/config.yaml"):
         return []
-    marker = Path(".snakemake", "clars", Path(R).relative_to(Path(R).anchor), "config_changed")
+    marker = Path(".snakemake", "clars", quote(R, safe=""), "config_changed")  # one flat name per results folder
     marker.parent.mkdir(parents=True, exist_ok=True)
     marker.touch()
     return [str(marker)]
