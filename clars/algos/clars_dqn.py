@@ -221,8 +221,8 @@ def train(cfg: dict, seed: int, out: str | Path, resume: bool = False, switches:
     size = cfg["grid_size"]
     stages = load_stages(cfg["curriculum_stages"] if switches.cl else [cfg["train_map"]], size)
     train_map = load_train_map(cfg)  # judged on fishbone, like the baselines
-    if switches.cl and curriculum_mismatch(cfg):
-        raise ClarsError(curriculum_mismatch(cfg))
+    if switches.cl and (problem := curriculum_mismatch(cfg)):
+        raise ClarsError(problem)
     device = training_device(cfg)
 
     learner = QLearner(cfg, device)

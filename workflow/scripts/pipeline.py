@@ -187,8 +187,8 @@ def check_config(config: dict, source: str) -> None:
         if (height, width) != (config["grid_size"], config["grid_size"]):  # every run trains and is judged at one size
             raise ConfigError(f"{source}: layout {layout!r}: {map_file(layout)} is {height}x{width}, but grid_size is "
                               f"{config['grid_size']} (`clars maps --size {config['grid_size']}` redraws the layouts)")
-    if curriculum_mismatch(config):  # every workflow trains CLARS-DQN with its curriculum
-        raise ConfigError(f"{source}: {curriculum_mismatch(config)}")
+    if problem := curriculum_mismatch(config):  # every workflow trains CLARS-DQN with its curriculum
+        raise ConfigError(f"{source}: {problem}")
     try:
         all_runs(config)
     except ValueError as err:
