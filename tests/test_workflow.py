@@ -1040,6 +1040,79 @@ def test_staged_says_whether_each_configurations_finished_seeds_have_flattened(t
     assert lines[2].endswith(" seeds like these would show it flat)")  # more seeds would; the rising curve's could not
 
 
+def _git(repo: Path, *args: str) -> str:
+    return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=repo, check=True,
+                          capture_output=True, text=True).stdout
+
+
+def _stage_wave(root: Path, folder: str, cfg: dict, seed: int, config_text: str = "gamma: 0.95\n"):
+    """A finished run of every configuration at ``seed`` in root/folder: its folder, evaluations, log."""
+    for run_id in pipeline.all_runs(cfg):
+        (root / folder / "runs" / run_id / f"seed{seed}").mkdir(parents=True, exist_ok=True)
+        (root / folder / "runs" / run_id / "config.yaml").write_text(config_text)
+        (root / folder / "runs" / run_id / f"seed{seed}" / "summary.json").write_text(f'{{"seed": {seed}}}')
+        for layout in cfg["eval_layouts"]:
+            out = root / folder / "eval" / run_id / f"seed{seed}" / f"{layout}.json"
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(folder)
+        (root / folder / "logs" / "train" / run_id).mkdir(parents=True, exist_ok=True)
+        (root / folder / "logs" / "train" / run_id / f"seed{seed}.log").write_text("trained\n")
+
+
+def test_staged_lands_a_complete_committed_wave_with_git_and_never_overwrites(tmp_path, capsys):
+    import staged
+
+    _git(tmp_path, "init", "-q")
+    cfg = staged.wave_config([0])
+    _stage_wave(tmp_path, "results", cfg, 0)  # the old budget's runs, and a study that stays
+    (tmp_path / "results" / "benchmarks" / "learning").mkdir(parents=True)
+    (tmp_path / "results" / "benchmarks" / "learning" / "study.json").write_text("{}")
+    _stage_wave(tmp_path, "staging", cfg, 0, config_text="gamma: 0.99\n")
+    first = next(iter(pipeline.all_runs(cfg)))
+    (tmp_path / "staging" / "eval" / first / "seed0" / "leaf.json").unlink()  # one evaluation missing
+    _git(tmp_path, "add", ".")
+    _git(tmp_path, "commit", "-q", "-m", "wave 1 staged")
+    land = ["--staging", str(tmp_path / "staging"), "--land", str(tmp_path / "results")]
+
+    assert staged.main([*land, "--seeds", "0", "--replace"]) == 2
+    assert f"1 runs of the wave not finished and evaluated: {first}/seed0" in capsys.readouterr().err
+    (tmp_path / "staging" / "eval" / first / "seed0" / "leaf.json").write_text("staging")
+    assert staged.main([*land, "--seeds", "0", "--replace"]) == 2
+    assert "uncommitted files" in capsys.readouterr().err
+    _git(tmp_path, "add", ".")
+    _git(tmp_path, "commit", "-q", "-m", "wave 1 finished")
+    assert staged.main([*land, "--seeds", "0"]) == 2  # without --replace the old runs are in the way
+    assert "replaces the old runs: --replace)" in capsys.readouterr().err
+    assert _git(tmp_path, "status", "--porcelain") == ""  # refused whole: nothing moved
+    (tmp_path / "results" / "runs" / first / "config.yaml").write_text("gamma: 0.99\n")
+    _git(tmp_path, "commit", "-q", "-am", "the same configuration")
+    assert staged.main([*land, "--seeds", "0"]) == 2
+    assert "exists; a landing never overwrites a result" in capsys.readouterr().err
+    assert _git(tmp_path, "status", "--porcelain") == ""
+
+    assert staged.main([*land, "--seeds", "0", "--replace"]) == 0
+    assert capsys.readouterr().out.startswith(f"{len(pipeline.all_runs(cfg))} runs moved from ")
+    assert (tmp_path / "results" / "eval" / first / "seed0" / "leaf.json").read_text() == "staging"
+    assert (tmp_path / "results" / "runs" / first / "config.yaml").read_text() == "gamma: 0.99\n"
+    assert (tmp_path / "results" / "benchmarks" / "learning" / "study.json").exists()
+    assert not (tmp_path / "staging").exists() or not any((tmp_path / "staging").rglob("*"))
+    renamed = _git(tmp_path, "status", "--porcelain").splitlines()
+    assert renamed and all(line.startswith(("R ", "D ", "M ")) for line in renamed), renamed
+    _git(tmp_path, "commit", "-q", "-m", "wave 1 landed")
+
+    _stage_wave(tmp_path, "staging", cfg, 1, config_text="gamma: 0.98\n")  # wave 2, another configuration
+    _git(tmp_path, "add", ".")
+    _git(tmp_path, "commit", "-q", "-m", "wave 2 staged")
+    assert staged.main([*land, "--seeds", "1"]) == 2
+    assert "differs from" in capsys.readouterr().err
+    _stage_wave(tmp_path, "staging", cfg, 1, config_text="gamma: 0.99\n")  # wave 2 as trained: wave 1's configuration
+    _git(tmp_path, "commit", "-q", "-am", "wave 2 finished")
+    assert staged.main([*land, "--seeds", "1"]) == 0
+    assert (tmp_path / "results" / "runs" / first / "seed1" / "summary.json").read_text() == '{"seed": 1}'
+    assert (tmp_path / "results" / "runs" / first / "seed0" / "summary.json").read_text() == '{"seed": 0}'
+    assert not (tmp_path / "staging" / "runs" / first / "config.yaml").exists()  # the same as results'; removed
+
+
 def test_staged_lists_the_files_of_finished_runs_only(tmp_path, capsys):
     import staged
 

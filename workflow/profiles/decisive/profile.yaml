@@ -6,9 +6,10 @@
 #     snakemake --workflow-profile workflow/profiles/decisive trained --config 'seeds=[3,4]'  # wave 2: seeds 3-4
 #
 # When every run of a wave is trained and evaluated (`snakemake -n` of the line above has no job left):
-#   1. wave 1: `git rm -r` the 200000-step runs' folders in results/ (runs, eval, logs, benchmarks,
-#      rollouts); then `git mv` each of staging/runs/<run>/seed<k> (and config.yaml), staging/eval/...,
-#      staging/logs/..., staging/benchmarks/... to the same place under results/;
+#   1. `python workflow/scripts/staged.py --land results --replace` (wave 1: the 200000-step runs' folders
+#      in results/ are removed, then every staged run moves to the same place under results/, with git),
+#      `python workflow/scripts/staged.py --land results --seeds 3 4` (wave 2: beside wave 1's); it
+#      refuses, moving nothing, while a run is unfinished or uncommitted, or where it would overwrite;
 #   2. workflow/config.yaml takes decisive.yaml's training values, reference_methods and the seeds
 #      trained so far ([0, 1, 2], then [0, 1, 2, 3, 4]);
 #   3. `snakemake --cores 2` makes the rollouts, tables, figures, CLAIMS.md and PROVENANCE.json from
