@@ -137,7 +137,8 @@ def make_results(root: Path, cfg: dict, curriculum_done: bool = True, noise: flo
     for run in pipeline.all_runs(cfg).values():
         q = quality(run.id)
         curriculum = run.method == "clars_dqn" and "--no-cl" not in run.flags
-        n_bytes = {"q": 1000, "target": 1000, **({"r_eta": 1000, "critic": 996} if run.has_ars else {})}
+        r_eta = {"network": {"r_eta": 1000}, "q_features": {"r_head": 4}}[cfg["ars_reward"]]  # r_η's own parameters
+        n_bytes = {"q": 1000, "target": 1000, **({**r_eta, "critic": 996} if run.has_ars else {})}
         for seed in cfg["seeds"]:
             rng = np.random.default_rng([seed, len(run.id)])
             folder = root / "runs" / run.id / f"seed{seed}"
@@ -225,6 +226,18 @@ def synthetic(tmp_path_factory):
 
 
 # ---- claims ---------------------------------------------------------------------------------------
+
+
+def test_r_etas_memory_is_judged_only_where_it_is_a_network_of_its_own(tmp_path):
+    """With r_η a head on the Q-network's features (q_features), the paper's "r_η as large as the
+    Q-network" cannot be tested here: T6's rows that count r_η say so, and the critic's is judged."""
+    cfg = small_config(ars_reward="q_features")
+    _, by_row = found(make_results(tmp_path, cfg), cfg)
+    for id_ in ("T6-total", "T6-r_eta"):
+        assert by_row[id_].verdict == NT and by_row[id_].cause == "implementation-specific", by_row[id_]
+    assert by_row["T6-r_eta"].estimate.mean == pytest.approx(4 / 1000)
+    assert "linear head on the Q-network's features" in by_row["T6-total"].reason
+    assert by_row["T6-critic"].verdict == R
 
 
 def test_claims_on_designed_results(synthetic):

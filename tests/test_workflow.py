@@ -251,12 +251,25 @@ def test_tables_from_a_results_folder(synthetic, tmp_path):
     t6 = tables.table6_memory(res)
     ars = next(r for r in t6.rows if r["method"].startswith("ARS-DQN"))
     assert ars["overhead"] == pytest.approx(99.8)
+    assert [(r["networks"], r["paper_mb"]) for r in t6.rows if r["method"].startswith("  of which")] == [
+        ("r_eta", 9.61), ("critic", 9.60)]
     t4 = tables.table4_time(res)
     dqn, ars = t4.rows[0], t4.rows[4]
     assert dqn["overhead"] is None and ars["overhead"].mean == pytest.approx(
         100 * (ars["seconds"].mean / dqn["seconds"].mean - 1))
     # per environment step ARS-DQN's 8 s against DQN's 7 s show, whatever the runs' episode counts
     assert ars["seconds_per_10k_steps"].mean / dqn["seconds_per_10k_steps"].mean == pytest.approx(8 / 7, abs=0.03)
+
+
+def test_table6_shows_r_etas_head_beside_the_papers_r_eta_network(synthetic, monkeypatch):
+    root, cfg = synthetic
+    head = {"q": 1000, "target": 1000, "r_head": 4, "critic": 996}  # ars_reward: q_features
+    real = tables._parameter_bytes
+    monkeypatch.setattr(tables, "_parameter_bytes",
+                        lambda res, run_id: head if "r_eta" in real(res, run_id) else real(res, run_id))
+    t6 = tables.table6_memory(Results(root, cfg))
+    assert [(r["networks"], r["bytes"], r["paper_mb"]) for r in t6.rows if r["method"].startswith("  of which")] == [
+        ("r_head", 4, 9.61), ("critic", 996, 9.60)]
 
 
 def test_tables_name_the_missing_file(tmp_path):

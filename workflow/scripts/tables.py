@@ -297,6 +297,8 @@ def _parameter_bytes(res: Results, run_id: str) -> dict:
 
 
 def table6_memory(res: Results) -> Table:
+    from clars.training.rewards import STORED_AS  # torch's import, for this table only
+
     t = _table(res, "table6_memory", "Table 6. Memory of the network parameters.",
                [Column("method", "Method"), Column("networks", "Networks"), Column("bytes", "bytes", "d"),
                 Column("mb", "MiB", ".2f"), Column("overhead", "overhead vs DQN (%)", ".1f"),
@@ -311,11 +313,11 @@ def table6_memory(res: Results) -> Table:
         t.rows.append({"method": _label(method, res), "networks": " + ".join(parts), "bytes": total,
                        "mb": total / MIB, "overhead": 100.0 * (total / dqn_bytes - 1.0),
                        "paper_mb": PAPER["memory_mb"].get(method)})
-        if method == "ars_dqn":
-            for part in ("r_eta", "critic"):
+        if method == "ars_dqn":  # r_η beside the paper's r_η network, whichever form it has (STORED_AS)
+            for part, paper_part in (*((name, "r_eta") for name in STORED_AS.values()), ("critic", "critic")):
                 if part in parts:
                     t.rows.append({"method": f"  of which {part}", "networks": part, "bytes": parts[part],
-                                   "mb": parts[part] / MIB, "paper_mb": PAPER["memory_mb"][part]})
+                                   "mb": parts[part] / MIB, "paper_mb": PAPER["memory_mb"][paper_part]})
     return t
 
 
