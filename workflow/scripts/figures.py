@@ -376,8 +376,8 @@ def fig_w_r_in(res: Results):
         plot_runs(axes[1], res, runs, "w_r_spread", bounds=(0.0, np.inf))
         step_penalty = res.config["step_penalty"]
         axes[1].axhline(step_penalty, color="0.4", ls="--", lw=0.9, label=f"step penalty λ3 = {step_penalty:g}")
-        axes[1].set_ylabel(f"w · std of r over the 4 moves, mean over the episode's states\n"
-                           f"(moving average, {window} episodes)")
+        axes[1].set_ylabel(f"w · std of r over the 4 moves,\nmean over the episode's states\n"
+                           f"(moving average, {window} episodes)")  # three lines: two overran the axes' height
         axes[1].set_title("(b) how far the shaping re-ranks a state's moves (band cut off at 0)", fontsize=9)
     else:  # runs made before r's spread was logged
         plot_runs(axes[1], res, runs, "w_r_in", transform=np.abs)
