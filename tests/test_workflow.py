@@ -1103,6 +1103,13 @@ def test_staged_lands_a_complete_committed_wave_with_git_and_never_overwrites(tm
     assert "exists; a landing never overwrites a result" in capsys.readouterr().err
     assert _git(tmp_path, "status", "--porcelain") == ""
 
+    leftover = tmp_path / "results" / "runs" / first / "seed0" / "checkpoint.pt"  # ignored by git, as in the repository
+    (tmp_path / ".gitignore").write_text("checkpoint.pt\n")
+    leftover.write_text("")
+    assert staged.main([*land, "--seeds", "0", "--replace"]) == 2
+    assert "files git does not track where --replace removes the old runs" in capsys.readouterr().err
+    leftover.unlink()
+    (tmp_path / ".gitignore").unlink()
     assert staged.main([*land, "--seeds", "0", "--replace"]) == 0
     assert capsys.readouterr().out.startswith(f"{len(pipeline.all_runs(cfg))} runs moved from ")
     assert (tmp_path / "results" / "eval" / first / "seed0" / "leaf.json").read_text() == "staging"

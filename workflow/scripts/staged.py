@@ -70,6 +70,10 @@ def landing_moves(staging: Path, results: Path, config: dict, replace: bool) -> 
         raise ValueError(f"{staging}: {len(missing)} runs of the wave not finished and evaluated: {', '.join(missing)}")
     if git(staging, "status", "--porcelain", "--", "."):
         raise ValueError(f"{staging}: uncommitted files; commit the finished runs first (git add, git commit)")
+    removed = [str(results / part) for part in PER_RUN if replace and (results / part).exists()]
+    if removed and (left := git(results, "status", "--porcelain", "--ignored", "--", *removed)):
+        raise ValueError(f"{results}: files git does not track where --replace removes the old runs "
+                         f"(they would stay beside the new ones): {left.split()[-1]}")
     for path, target in moves.items():
         if not target.exists() or replace_removes(target, results, replace):
             continue
