@@ -986,6 +986,10 @@ class Claims:
     def parameter_bytes(self, run) -> dict:
         return self.res.summary(run.id, self.res.seeds[0])["parameter_bytes"]
 
+    # what r_η is, by config ars_reward, where it is not the paper's network (clars.training.rewards)
+    R_ETA_FORMS = {"q_features": "a linear head on the Q-network's features", "oracle": "the exact maximiser of (13), "
+                   "without parameters"}
+
     def parameter_memory(self) -> list[Row]:
         """Exact ratios of parameter bytes. r_η's two rows are judged only where r_η is a network of
         its own, as in the paper; with the head on the Q-network's features (ars_reward: q_features)
@@ -993,24 +997,25 @@ class Claims:
         from clars.training.rewards import STORED_AS  # torch's import, only where the memory is judged
 
         ars, dqn = self.parameter_bytes(ars_dqn_main(self.cfg)), self.parameter_bytes(self.main["dqn"])
-        r_eta = STORED_AS[self.cfg["ars_reward"]]  # r_η's name in the run's parameters
+        kind = self.cfg["ars_reward"]
+        r_bytes = ars.get(STORED_AS.get(kind), 0)  # the oracle r has no parameters
         mb = PAPER["memory_mb"]
         q_network = mb["dqn"] / 2  # the paper's DQN: a Q-network and its target
         rows = []
         for id_, statistic, value, paper, of_r_eta in (
                 ("T6-total", "parameter bytes of ARS-DQN (Q, target, r_η, critic) / DQN (Q, target)",
                  sum(ars.values()) / sum(dqn.values()), mb["ars_dqn"] / mb["dqn"], True),
-                ("T6-r_eta", "parameter bytes of r_η / the Q-network", ars[r_eta] / ars["q"],
+                ("T6-r_eta", "parameter bytes of r_η / the Q-network", r_bytes / ars["q"],
                  mb["r_eta"] / q_network, True),
                 ("T6-critic", "parameter bytes of the critic / the Q-network", ars["critic"] / ars["q"],
                  mb["critic"] / q_network, False)):
             off = value / paper - 1.0
             readings = [Reading("", "ratio", Estimate(value, value, value), paper)]
-            if of_r_eta and r_eta != STORED_AS["network"]:
+            if of_r_eta and kind != "network":
                 rows.append(self.not_tested(id_, statistic, (
-                    f"implementation-specific: r_η is a linear head on the Q-network's features here (ars_reward: "
-                    f"{self.cfg['ars_reward']}, {ars[r_eta]:,} bytes), not a network of the Q-network's size as "
-                    f"in the paper; {off:+.1%} from the paper's value"), readings))
+                    f"implementation-specific: r_η is {self.R_ETA_FORMS[kind]} here (ars_reward: {kind}, {r_bytes:,} "
+                    f"bytes), not a network of the Q-network's size as in the paper; {off:+.1%} from the paper's "
+                    "value"), readings))
                 continue
             rows.append(Row(id_, statistic, "exact", readings, verdict_exact(value, paper),
                             f"{off:+.1%} from the paper's value (within ±{EXACT_TOLERANCE:.0%} reproduces it)"))
