@@ -70,7 +70,7 @@ def landing_moves(staging: Path, results: Path, config: dict, replace: bool) -> 
         raise ValueError(f"{staging}: {len(missing)} runs of the wave not finished and evaluated: {', '.join(missing)}")
     if git(staging, "status", "--porcelain", "--", "."):
         raise ValueError(f"{staging}: uncommitted files; commit the finished runs first (git add, git commit)")
-    removed = [str(results / part) for part in PER_RUN if replace and (results / part).exists()]
+    removed = replaced_folders(results) if replace else []
     if removed and (left := git(results, "status", "--porcelain", "--ignored", "--", *removed)):
         raise ValueError(f"{results}: files git does not track where --replace removes the old runs "
                          f"(they would stay beside the new ones): {left.split()[-1]}")
@@ -85,6 +85,11 @@ def landing_moves(staging: Path, results: Path, config: dict, replace: bool) -> 
                              "(a new budget's first wave replaces the old runs: --replace)")
         moves[path] = None
     return list(moves.items())
+
+
+def replaced_folders(results: Path) -> list[str]:
+    """The per-run folders of ``results`` that a landing with ``replace`` removes."""
+    return [str(results / part) for part in PER_RUN if (results / part).exists()]
 
 
 def replace_removes(path: Path, results: Path, replace: bool) -> bool:
@@ -103,10 +108,8 @@ def land(staging: Path, results: Path, config: dict, replace: bool) -> int:
     removed first. Checked whole before anything moves (landing_moves)."""
     staging, results = staging.resolve(), results.resolve()
     moves = landing_moves(staging, results, config, replace)
-    if replace:
-        removed = [str(results / part) for part in PER_RUN if (results / part).exists()]
-        if removed:
-            git(results, "rm", "-r", "-q", "--", *removed)
+    if replace and (removed := replaced_folders(results)):
+        git(results, "rm", "-r", "-q", "--", *removed)
     for path, target in moves:
         if target is None:
             git(staging, "rm", "-q", "--", str(path))
