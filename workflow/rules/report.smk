@@ -2,6 +2,8 @@
 # The scripts are plain command-line programs (python workflow/scripts/<name>.py --help) whose
 # work is done by importable functions, tested in tests/test_workflow.py.
 
+import glob
+
 rule effective_config:
     """The config this pipeline ran with, after profile and command-line overrides: what the
     tables, figures and claims read, and what `verify` re-derives them with."""
@@ -78,11 +80,12 @@ rule figure:
 rule provenance:
     """Where the pinned numbers come from: the commit of the code each run was trained with (its
     trained_at.json) and of the code that derived the tables and figures, config hash, versions,
-    machines, and the wall time of every job (from the benchmark files). The derivation scripts
-    are inputs: a changed script changes the commit it names."""
+    machines, and the wall time of every job (from the benchmark files). The derivation code
+    (provenance.DERIVATION_CODE: every script and claims.yaml) is an input: a changed file changes
+    the commit it names, so PROVENANCE.json is re-made with it."""
     input:
-        [f"workflow/scripts/{name}.py" for name in ("tables", "figures", "claims", "stats", "paper", "analysis",
-                                                    "pipeline", "provenance")],
+        sorted(glob.glob("workflow/scripts/*.py")),
+        "workflow/claims.yaml",
         config=f"{R}/config.yaml",
         summaries=settled(ALL_SUMMARIES),
         trained_at=settled(f for run in RUNS.values() for seed in SEEDS
