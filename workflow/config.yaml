@@ -13,7 +13,7 @@ step_penalty: 0.01         # ours: λ3; a 100-step walk costs as much as one col
 max_steps: 80              # ours: 5 × grid_size; longer than any optimal path in the eight layouts
 
 # ---- shared by every method (section 4: "the same network architecture and hyperparameters") ----
-total_steps: 200000        # ours: environment steps per run (episodes vary: a collision ends one); the learning study's curves still rose at 60000
+total_steps: 600000        # ours: environment steps per run (episodes vary: a collision ends one). The budget rule (learning.md items 17-18): the smallest multiple of 100000 at which CLARS-DQN with this learner flattens in a 2-seed probe, never above 600000; it was still learning at 400000 (+0.065 [+0.030, +0.101]) and at 500000 (+0.052 [+0.026, +0.078]), so the cap
 n_envs: 16                 # ours: copies of the map stepped together; acting is one forward pass for all of them
 gamma: 0.95                # ours: at 0.99 the action gaps (≈1−γ²) drown in approximation error: on a 5×5 room greedy SR 0.14-0.25 vs 0.98-1.00 at γ=0.95 (learning.md item 11)
 learning_rate: 0.0005      # ours: Adam step size of the Q-network, fast enough for the short default budget
@@ -43,14 +43,14 @@ train_map: fishbone        # paper section 4: the baselines (and the last curric
 
 # ---- ARS, adaptive reward shaping (sections 3.1, 3.2; ExploRS, Devidze et al. 2022) ----
 ars_weight: 0.1            # paper section 4.1: w ∈ {0.1, 0.3, 0.5} studied; ours: 0.1 as the default
-ars_learning_rate: 0.00001  # ours: α_η (with q_features, the decisive run's r, 0.0001: learning.md item 15); at 1e-4, (13) drove r_η to ±1 per action in every state on 2 of 3 seeds, which then ended at 0.85 and 0.52 greedy success on blank against ≥ 0.96 for PER alone (results/benchmarks/learning.md item 10); at 1e-5 r_η stays unsaturated and ARS-DQN learns blank as PER alone does
+ars_learning_rate: 0.0001  # ours: α_η for q_features, the r below (learning.md item 15). With the paper's r_η network (ars_reward: network) use 1e-5: at 1e-4, (13) drove that network to ±1 per action in every state on 2 of 3 seeds, which then ended at 0.85 and 0.52 greedy success on blank against ≥ 0.96 for PER alone (learning.md item 10)
 critic_learning_rate: 0.0005  # ours: same as the Q-network
 ars_update_every: 8        # ours: N_r as Q gradient steps per η (and critic) step; section 3.4 updates η less often than Q
 ars_window: 4096           # ref: ExploRS updates η on recent on-policy data; ours: (13) and (16) sample the last 4096 stored transitions
 tau_min: 0.05              # ours: floor of the softmax temperature τ = ε (section 3.1), ε's own final value
-ars_reward: network        # paper section 3.1: r_η is a network (the shared CNN). ours: decided for the decisive run (issue 21): q_features, the only r_η that learned a reward of the state (r's best move a shortest-path move in 82-86% of states against 49% for the best fixed move) and learned blank as PER alone did (0.961 vs 0.970); kept here until the pinned runs are retrained (learning.md item 15)
+ars_reward: q_features     # ours: r_η as a linear head on the Q-network's features, the only r_η of the learning study that learned a reward of the state (r's best move a shortest-path move in 82-86% of states against 49% for the best fixed move) and learned blank as PER alone did (0.961 vs 0.970) (learning.md item 15). paper section 3.1: r_η is a network of its own (network)
 ars_reward_init: zero      # ours: r_η's output layer (ars_reward: network) starts at zero, so ARS starts as no shaping. ref: ExploRS's reward network starts at PyTorch's default initialisation (default), a candidate of the learning study (learning.md item 13)
-ars_after_exploration: false  # ours: decided for the decisive run with q_features: true (the shaping and (13) start once ε first reaches its floor, as ExploRS switches its learned reward on late; learning.md item 15)
+ars_after_exploration: true  # ours: the shaping and (13) start once ε first reaches its floor, as ExploRS switches its learned reward on late (learning.md item 15)
 
 # ---- PER, prioritized replay (section 3.2; Schaul et al. 2016) ----
 per_alpha: 0.6             # ref: Schaul et al. 2016, proportional variant
@@ -78,8 +78,8 @@ her_reward: environment    # ours: a relabelled step's reward and end are clars.
 her_collisions: keep       # ours: a collision is stored once, with its real goal: "future" offers it no goal but the cell it stayed in, and its −λ1 and end are the same for every goal; relabel gives it k goals from the cells the episode reached before
 
 # ---- pipeline (workflow/rules) ----
-seeds: [0, 1, 2]                       # ours: 3 seeds per configuration (README explains the intervals)
-reference_methods: []                  # ours: methods the paper lacks (clars.algos.REFERENCE_METHODS), trained as every configuration and shown beside the paper's methods in Tables 2-3, Figure 2 and fig_greedy_success, never judged in CLAIMS.md; the pinned 200000-step run predates her_dqn
+seeds: [0, 1, 2]                       # ours: the decisive run's wave 1; 5 seeds (0-4) once wave 2 is trained (README explains the intervals)
+reference_methods: [her_dqn]          # ours: methods the paper lacks (clars.algos.REFERENCE_METHODS), trained as every configuration and shown beside the paper's methods in Tables 2-3, Figure 2 and fig_greedy_success, never judged in CLAIMS.md
 sensitivity_weights: [0.1, 0.3, 0.5]   # paper section 4.1
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]
 rollout_episodes: 3                    # ours: episodes per rerun recording

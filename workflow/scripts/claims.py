@@ -501,7 +501,7 @@ class Claims:
             return f"ARS-DQN w={tag(dict(run.sets)['ars_weight'])}"
         if run.method == "iddqn":
             return f"IDDQN w={tag(dict(run.sets)['iddqn_weight'])}"
-        return run.id
+        return LABELS.get(run.id, run.id)  # a reference method (not in the paper) by its own label
 
     def row(self, id_, statistic, kind, readings, gate="", bounds=(-INF, INF), no_difference=0.0,
             n_seeds=None) -> Row:

@@ -47,6 +47,10 @@ TOY_CONFIG = ("grid_size=5", "max_steps=20", "n_envs=8", "learning_starts=100", 
 ROOM_CONFIG = ("grid_size=8", "max_steps=40", "total_steps=16000", "train_frequency=2", "exploration_fraction=0.3",
                "final_eval_tasks=300", "eval_every=1000", "checkpoint_every=100000", f"train_map={ROOM}",
                f"curriculum_stages=[{ROOM}]")
+# The defaults the study ran under, before the decisive run made its values workflow/config.yaml's
+# (issue 21): every setting starts from them, so a setting means today what it meant when it ran.
+BEFORE_DECISIVE = ("total_steps=200000", "ars_reward=network", "ars_after_exploration=false",
+                   "ars_learning_rate=0.00001")
 # α_η before item 10 of learning.md lowered it: the ARS runs made before then.
 OLD_ETA = "ars_learning_rate=0.0001"
 # Half-length 16x16 runs for CLARS-DQN's parts: ε still reaches its floor at 40000 steps (PER's β
@@ -69,6 +73,11 @@ class Setting:
     sets: tuple[str, ...] = ()
     off: tuple[str, ...] = ()  # the parts of CLARS-DQN switched off
     seeds: tuple[int, ...] = (0, 1, 2)
+
+    @property
+    def overrides(self) -> tuple[str, ...]:
+        """Every key this setting's runs set, over workflow/config.yaml as it is now."""
+        return (*BEFORE_DECISIVE, *self.sets)
 
     @property
     def run(self) -> Run:
@@ -180,7 +189,7 @@ def write_probe_maps():
 def train_args(setting: Setting, seed: int) -> str:
     """``clars train``'s arguments for one run of ``setting`` (study.smk's rule study_train)."""
     return shlex.join([setting.method, *setting.run.flags, "--seed", str(seed), "--out", str(run_dir(setting, seed)),
-                       "--resume", "--threads", "1", *[arg for s in setting.sets for arg in ("--set", s)]])
+                       "--resume", "--threads", "1", *[arg for s in setting.overrides for arg in ("--set", s)]])
 
 
 # ---- report: each finished run is kept as one small JSON file under results/benchmarks/learning/
@@ -257,7 +266,7 @@ def collect(out: Path):
             summary = json.loads((run / "summary.json").read_text())
             from clars.config import load_config
 
-            expected = load_config(overrides=list(setting.sets))
+            expected = load_config(overrides=list(setting.overrides))
             read = set(training_config(expected, setting.run)) - {"device"}  # the device changes no result
             changed = sorted(k for k in read if summary["config"].get(k, ADDED_KEYS.get(k)) != expected[k])
             if changed:

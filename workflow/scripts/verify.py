@@ -136,7 +136,7 @@ def cost_block(results: Path, cfg: dict) -> str:
             f"training time, a resumed run's parts summed) and {len(evals)} evaluations of {evals.sum():.0f} s in all, "
             f"so {(train.sum() + evals.sum()) / 2 / 3600:.1f} h of 2 cores, two jobs at a time. These are the times of "
             f"jobs run over several sessions, some beside other work, not one wall clock. At the `paper` profile's "
-            f"{paper['total_steps']} steps a run takes {factor:g}× as long: its {len(paper['seeds'])} seeds make "
+            f"{paper['total_steps']} steps a run takes {factor:.3g}× as long: its {len(paper['seeds'])} seeds make "
             f"{paper_runs} runs of {factor * train.min() / 3600:.1f}–{factor * train.max() / 3600:.1f} h of one core, "
             f"~{factor * train.mean() * paper_runs / 3600:.0f} core-hours, and its training takes as many waves of "
             f"the median run as the cores need turns: {waves}.")
