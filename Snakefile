@@ -69,7 +69,7 @@ rule all:
 
 rule trained:
     """Every configuration trained and evaluated on every layout, without the report: the target
-    of a run trained in waves into a staging folder (workflow/profiles/decisive)."""
+    of a wave of seeds trained beside the pinned ones (`--config 'seeds=[3,4]'`)."""
     input:
         ALL_SUMMARIES,
         ALL_EVALS,

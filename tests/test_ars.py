@@ -55,7 +55,7 @@ class KnownReward(torch.nn.Module):
 @pytest.mark.parametrize("seed", [0, 1])
 def test_the_logged_spread_is_the_std_over_actions_of_a_known_reward(seed):
     n = 12
-    cfg = load_config(overrides=TINY)
+    cfg = load_config(overrides=[*TINY, "ars_after_exploration=false"])  # shaping from step 0: w_r_spread = w·r_spread
     ars = ARS(cfg, "cpu", GridCNN(16, 16, 4), Clock(cfg))
     known = ars.r_eta = KnownReward(n, seed)
     labels = random_labels(np.random.default_rng(seed), n)
@@ -142,7 +142,7 @@ def test_restarting_exploration_sets_epsilon_back_at_each_stage_change(tmp_path)
 ])
 def test_training_still_starts_exactly_as_the_pinned_runs_did(tmp_path, monkeypatch, run_id, train):
     """The first 2400 environment steps of a pinned run (600 gradient steps), retrained from its own
-    config, give the same metrics (apart from fields logged since). Float kernels differ between
+    config, give the same metrics (apart from the wall clock). Float kernels differ between
     CPU models, and the pinned runs record theirs: elsewhere the bytes are not comparable."""
     pinned = REPO / "results" / "runs" / run_id / "seed0"
     summary = json.loads((pinned / "summary.json").read_text())
@@ -151,7 +151,7 @@ def test_training_still_starts_exactly_as_the_pinned_runs_did(tmp_path, monkeypa
     cfg = load_config(REPO / "results" / "runs" / run_id / "config.yaml")
     monkeypatch.setattr(Clock, "done", property(lambda clock: clock.env_steps >= 2400))
     train(cfg, 0, tmp_path / "run")
-    since = {"wall", "r_spread", "w_r_spread"}
-    retrained = [{k: v for k, v in r.items() if k not in since} for r in lines(tmp_path / "run")]
+    # the pinned runs were trained after r_spread and w_r_spread were added: they log every field, so all are compared
+    retrained = [{k: v for k, v in r.items() if k != "wall"} for r in lines(tmp_path / "run")]
     reference = [{k: v for k, v in r.items() if k != "wall"} for r in lines(pinned)[: len(retrained)]]
     assert len(retrained) > 50 and retrained == reference

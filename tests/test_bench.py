@@ -21,6 +21,7 @@ from clars.errors import ClarsError
 from clars.tools import bench
 from clars.training.greedy import run_greedy
 from clars.training.nets import GridCNN, labels_on_map
+from clars.training.rewards import STORED_AS, intrinsic_reward
 
 PINNED = [REPO_ROOT / "results" / "benchmarks" / name for name in ("bench.json", "bench.md", "peer.json", "peer.md")]
 
@@ -88,12 +89,22 @@ def test_breakdown_splits_ars_dqns_total(quick):
 def test_memory_in_mib(quick):
     result, _ = quick
     memory = result["memory"]
+    cfg = quick_config()
+    r_name = STORED_AS[cfg["ars_reward"]]  # the default r's name: r_eta (the paper's network) or r_head
     assert set(memory["dqn"]["networks"]) == {"q", "target"}
-    assert set(memory["ars_dqn"]["networks"]) == {"q", "target", "r_eta", "critic"}
+    assert set(memory["ars_dqn"]["networks"]) == {"q", "target", r_name, "critic"}
     for row in memory.values():
         assert row["bytes"] == 4 * row["parameters"]  # float32
         assert row["mib"] == pytest.approx(row["bytes"] / 2**20, abs=1e-4)
-    assert memory["ars_dqn"]["ratio_to_dqn"] == pytest.approx(2.0, abs=0.01)
+    # each network's size, counted here from the networks themselves: the paper's r_eta is a copy of Q
+    # (a ratio of 2), q_features's head only 4 weights per feature (about 1.5, nearly all the critic's)
+    size = cfg["grid_size"]
+    q = GridCNN(size, size, 4)
+    nets = {"q": q, "target": q, "critic": GridCNN(size, size, 1), r_name: intrinsic_reward(cfg["ars_reward"], size, q)}
+    count = {name: sum(p.numel() for p in net.parameters()) for name, net in nets.items()}
+    assert {name: row["parameters"] for name, row in memory["ars_dqn"]["networks"].items()} == count
+    ratio = sum(count.values()) / (count["q"] + count["target"])
+    assert memory["ars_dqn"]["ratio_to_dqn"] == pytest.approx(ratio, abs=1e-4)
 
 
 def test_network_section(quick):

@@ -26,9 +26,15 @@ R, NR, INC, NT = claims.REPRODUCED, claims.NOT_REPRODUCED, claims.INCONCLUSIVE, 
 BASE = pipeline.read_yaml(REPO / "workflow" / "config.yaml")
 
 
+# The setting the synthetic results were designed for, the paper's: r_η a network of its own (Table 6's
+# memory claims judged), shaping from the first step, no reference method. Tests of the others ask for them.
+PAPER_ARS = {"ars_reward": "network", "ars_after_exploration": False, "ars_learning_rate": 1e-5,
+             "reference_methods": []}
+
+
 def small_config(**changes) -> dict:
     cfg = copy.deepcopy(BASE)
-    cfg.update(total_steps=4000, eval_every=200, seeds=[0, 1, 2], smoothing_window=10)
+    cfg.update(total_steps=4000, eval_every=200, seeds=[0, 1, 2], smoothing_window=10, **PAPER_ARS)
     cfg.update(changes)
     return cfg
 

@@ -215,7 +215,9 @@ def test_tensorboard_command_errors_are_one_line(tmp_path, capsys):
 def test_event_files_are_ignored_by_git():
     if shutil.which("git") is None or not (REPO / ".git").exists():
         pytest.skip("not a git checkout")
-    path = "results/runs/dqn/seed0/tensorboard/events.out.tfevents.1.host.1.0"
+    # results/runs is a link into staging/: git sees the files where the link leads
+    runs = (REPO / "results" / "runs").resolve().relative_to(REPO)
+    path = f"{runs}/dqn/seed0/tensorboard/events.out.tfevents.1.host.1.0"
     out = subprocess.run(["git", "check-ignore", "-q", path], cwd=REPO)
     assert out.returncode == 0, f"{path} is not ignored"
 

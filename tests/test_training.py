@@ -23,7 +23,7 @@ from clars.training.collect import Episode
 from clars.training.curriculum import Curriculum
 from clars.training.learner import Clock, QLearner, n_step_returns
 from clars.training.nets import GridCNN
-from clars.training.rewards import cnn_reward
+from clars.training.rewards import STORED_AS, cnn_reward
 from clars.training.rundir import SUMMARY, RunDir, TrainingError, safetensors_bytes
 from clars.training.setup import Stage
 
@@ -314,7 +314,9 @@ def test_every_switch_trains(tmp_path, switches):
     assert summary["method"] == switches.name
     lines = [json.loads(line) for line in metrics_lines(tmp_path / "run")]
     assert len(lines) == summary["episodes"] and lines[-1]["env_steps"] <= summary["env_steps"] >= 96
-    assert ("r_eta" in summary["parameters"]) == switches.ars
+    # r's weights under the name the config's r has (STORED_AS), and no other r's
+    r_names = [name for name in STORED_AS.values() if name in summary["parameters"]]
+    assert r_names == ([STORED_AS[cfg["ars_reward"]]] if switches.ars else [])
     assert summary["final_eval"]["map"] == "fishbone"
 
 

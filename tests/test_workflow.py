@@ -39,9 +39,16 @@ from clars.io import METRICS, metrics_lines, write_metrics  # noqa: E402
 BASE = pipeline.read_yaml(REPO / "workflow" / "config.yaml")
 
 
+# The setting the synthetic results were designed for, the paper's: r_η a network of its own (make_results
+# writes r_eta's bytes), shaping from the first step, no reference method. Tests of the others ask for them.
+PAPER_ARS = {"ars_reward": "network", "ars_after_exploration": False, "ars_learning_rate": 1e-5,
+             "reference_methods": []}
+
+
 def small_config(**changes) -> dict:
     cfg = copy.deepcopy(BASE)
-    cfg.update(total_steps=800, eval_every=40, seeds=[0, 1, 2], bootstrap_samples=300, smoothing_window=10)
+    cfg.update(total_steps=800, eval_every=40, seeds=[0, 1, 2], bootstrap_samples=300, smoothing_window=10,
+               **PAPER_ARS)
     cfg.update(changes)
     return cfg
 
@@ -147,7 +154,8 @@ def synthetic(tmp_path_factory):
 
 def test_runs_are_trained_once_and_roles_share_them():
     runs = pipeline.all_runs(BASE)
-    assert len(runs) == 12  # 5 main + 2 ablations + 3 ARS-DQN + 3 IDDQN weights, minus 1 shared IDDQN
+    # 5 main + 2 ablations + 3 ARS-DQN + 3 IDDQN weights, minus 1 shared IDDQN, and the reference methods
+    assert len(runs) == 12 + len(BASE["reference_methods"])
     assert pipeline.main_runs(BASE)["iddqn"].id == f"iddqn_w{BASE['iddqn_weight']:g}"
     assert pipeline.ablation_runs(BASE)["no_cl"].id == f"ars_dqn_w{BASE['ars_weight']:g}" in runs
     assert len(pipeline.all_runs(small_config(ars_weight=0.2))) == 13  # no longer in sensitivity_weights
@@ -568,7 +576,7 @@ def test_a_figure_of_one_seed_has_no_band_and_says_so(tmp_path):
         fig = figures.DRAW["fig2_rewards"](res)
     ax = fig.axes[0]
     assert "1 seed: no band" in ax.get_title() and not ax.collections
-    assert len(curve_pieces(ax)) == len(pipeline.main_runs(cfg))
+    assert len(curve_pieces(ax)) == len(pipeline.compared_runs(cfg))
     figures.plt.close(fig)
 
 
@@ -828,10 +836,11 @@ def test_dry_run_of_the_default_dag(tmp_path):
     out = snakemake("-n", "-F", "--config", f"results_dir={tmp_path}/results", f"figures_dir={tmp_path}/fig")
     assert out.returncode == 0, out.stderr
     counts = job_counts(out.stdout + out.stderr)
-    n_runs, n_seeds = len(pipeline.all_runs(BASE)), len(BASE["seeds"])
-    assert counts["train"] == n_runs * n_seeds == 36  # the no-CL ablation and main IDDQN are not trained twice
+    n_runs, n_seeds, n_references = len(pipeline.all_runs(BASE)), len(BASE["seeds"]), len(BASE["reference_methods"])
+    # the no-CL ablation and main IDDQN are not trained twice: 12 of the paper's configurations
+    assert counts["train"] == n_runs * n_seeds == (12 + n_references) * n_seeds
     assert counts["evaluate"] == n_runs * n_seeds * len(BASE["eval_layouts"])
-    assert counts["record"] == 5 * len(BASE["eval_layouts"])
+    assert counts["record"] == (5 + n_references) * len(BASE["eval_layouts"])  # the paper's methods and references
     assert counts["figure"] == len(pipeline.FIGURES) and counts["tables"] == counts["claims"] == 1
     assert "fig_greedy_success" in pipeline.FIGURES and counts["provenance"] == 1
 
@@ -949,7 +958,7 @@ def test_a_reference_method_is_trained_and_recorded_but_never_judged(tmp_path):
                     f"figures_dir={tmp_path}/fig")
     assert out.returncode == 0, out.stderr
     counts = job_counts(out.stdout + out.stderr)
-    assert counts["train"] == (len(pipeline.all_runs(BASE)) + 1) * len(BASE["seeds"])
+    assert counts["train"] == (len(pipeline.all_runs({**BASE, "reference_methods": []})) + 1) * len(BASE["seeds"])
     assert counts["record"] == 6 * len(BASE["eval_layouts"])
     # CLAIMS.md judges the paper by its own methods: the same rows with HER's runs beside them or without;
     # HER appears only in the first lines' sentence of what the runs reached and as its configuration's row
@@ -977,8 +986,10 @@ def test_shaping_at_the_end_reads_a_per_action_preference_from_the_model(tmp_pat
     from clars.envs.mapfile import load_map
     from clars.training.rundir import safetensors_bytes
 
+    # the paper's r_η network: its output layer's bias sets one preference in every state
     cfg = load_config(overrides=["total_steps=96", "n_envs=4", "learning_starts=16", "batch_size=8",
-                                 "final_eval_tasks=10", "eval_tasks=10", "checkpoint_every=1000", "train_map=blank"])
+                                 "final_eval_tasks=10", "eval_tasks=10", "checkpoint_every=1000", "train_map=blank",
+                                 "ars_reward=network"])
     run = tmp_path / "ars"
     clars_dqn.train(cfg, 0, run, switches=clars_dqn.Switches(cl=False))
     model = run / "model.safetensors"
@@ -1053,91 +1064,16 @@ def test_staged_says_whether_each_configurations_finished_seeds_have_flattened(t
     assert lines[2].endswith(" seeds like these would show it flat)")  # more seeds would; the rising curve's could not
 
 
-def _git(repo: Path, *args: str) -> str:
-    return subprocess.run(["git", "-c", "user.name=t", "-c", "user.email=t@t", *args], cwd=repo, check=True,
-                          capture_output=True, text=True).stdout
-
-
-def _stage_wave(root: Path, folder: str, cfg: dict, seed: int, config_text: str = "gamma: 0.95\n"):
-    """A finished run of every configuration at ``seed`` in root/folder: its folder, evaluations, log."""
-    for run_id in pipeline.all_runs(cfg):
-        (root / folder / "runs" / run_id / f"seed{seed}").mkdir(parents=True, exist_ok=True)
-        (root / folder / "runs" / run_id / "config.yaml").write_text(config_text)
-        (root / folder / "runs" / run_id / f"seed{seed}" / "summary.json").write_text(f'{{"seed": {seed}}}')
-        for layout in cfg["eval_layouts"]:
-            out = root / folder / "eval" / run_id / f"seed{seed}" / f"{layout}.json"
-            out.parent.mkdir(parents=True, exist_ok=True)
-            out.write_text(folder)
-        (root / folder / "logs" / "train" / run_id).mkdir(parents=True, exist_ok=True)
-        (root / folder / "logs" / "train" / run_id / f"seed{seed}.log").write_text("trained\n")
-
-
-def test_staged_lands_a_complete_committed_wave_with_git_and_never_overwrites(tmp_path, capsys):
-    import staged
-
-    _git(tmp_path, "init", "-q")
-    cfg = staged.wave_config([0])
-    _stage_wave(tmp_path, "results", cfg, 0)  # the old budget's runs, and a study that stays
-    (tmp_path / "results" / "benchmarks" / "learning").mkdir(parents=True)
-    (tmp_path / "results" / "benchmarks" / "learning" / "study.json").write_text("{}")
-    _stage_wave(tmp_path, "staging", cfg, 0, config_text="gamma: 0.99\n")
-    first = next(iter(pipeline.all_runs(cfg)))
-    (tmp_path / "staging" / "eval" / first / "seed0" / "leaf.json").unlink()  # one evaluation missing
-    _git(tmp_path, "add", ".")
-    _git(tmp_path, "commit", "-q", "-m", "wave 1 staged")
-    land = ["--staging", str(tmp_path / "staging"), "--land", str(tmp_path / "results")]
-
-    assert staged.main([*land, "--seeds", "0", "--replace"]) == 2
-    assert f"1 runs of the wave not finished and evaluated: {first}/seed0" in capsys.readouterr().err
-    (tmp_path / "staging" / "eval" / first / "seed0" / "leaf.json").write_text("staging")
-    assert staged.main([*land, "--seeds", "0", "--replace"]) == 2
-    assert "uncommitted files" in capsys.readouterr().err
-    _git(tmp_path, "add", ".")
-    _git(tmp_path, "commit", "-q", "-m", "wave 1 finished")
-    assert staged.main([*land, "--seeds", "0"]) == 2  # without --replace the old runs are in the way
-    assert "replaces the old runs: --replace)" in capsys.readouterr().err
-    assert _git(tmp_path, "status", "--porcelain") == ""  # refused whole: nothing moved
-    (tmp_path / "results" / "runs" / first / "config.yaml").write_text("gamma: 0.99\n")
-    _git(tmp_path, "commit", "-q", "-am", "the same configuration")
-    assert staged.main([*land, "--seeds", "0"]) == 2
-    assert "exists; a landing never overwrites a result" in capsys.readouterr().err
-    assert _git(tmp_path, "status", "--porcelain") == ""
-
-    leftover = tmp_path / "results" / "runs" / first / "seed0" / "checkpoint.pt"  # ignored by git, as in the repository
-    (tmp_path / ".gitignore").write_text("checkpoint.pt\n")
-    leftover.write_text("")
-    assert staged.main([*land, "--seeds", "0", "--replace"]) == 2
-    assert "files git does not track where --replace removes the old runs" in capsys.readouterr().err
-    leftover.unlink()
-    (tmp_path / ".gitignore").unlink()
-    assert staged.main([*land, "--seeds", "0", "--replace"]) == 0
-    assert capsys.readouterr().out.startswith(f"{len(pipeline.all_runs(cfg))} runs moved from ")
-    assert (tmp_path / "results" / "eval" / first / "seed0" / "leaf.json").read_text() == "staging"
-    assert (tmp_path / "results" / "runs" / first / "config.yaml").read_text() == "gamma: 0.99\n"
-    assert (tmp_path / "results" / "benchmarks" / "learning" / "study.json").exists()
-    assert not (tmp_path / "staging").exists() or not any((tmp_path / "staging").rglob("*"))
-    renamed = _git(tmp_path, "status", "--porcelain").splitlines()
-    assert renamed and all(line.startswith(("R ", "D ", "M ")) for line in renamed), renamed
-    _git(tmp_path, "commit", "-q", "-m", "wave 1 landed")
-
-    _stage_wave(tmp_path, "staging", cfg, 1, config_text="gamma: 0.98\n")  # wave 2, another configuration
-    _git(tmp_path, "add", ".")
-    _git(tmp_path, "commit", "-q", "-m", "wave 2 staged")
-    assert staged.main([*land, "--seeds", "1"]) == 2
-    assert "differs from" in capsys.readouterr().err
-    _stage_wave(tmp_path, "staging", cfg, 1, config_text="gamma: 0.99\n")  # wave 2 as trained: wave 1's configuration
-    _git(tmp_path, "commit", "-q", "-am", "wave 2 finished")
-    assert staged.main([*land, "--seeds", "1"]) == 0
-    assert (tmp_path / "results" / "runs" / first / "seed1" / "summary.json").read_text() == '{"seed": 1}'
-    assert (tmp_path / "results" / "runs" / first / "seed0" / "summary.json").read_text() == '{"seed": 0}'
-    assert not (tmp_path / "staging" / "runs" / first / "config.yaml").exists()  # the same as results'; removed
-
-
 def test_staged_lists_the_files_of_finished_runs_only(tmp_path, capsys):
     import staged
 
     cfg = staged.wave_config([0, 1])
-    staging = tmp_path / "staging"
+    # The wave trains into results/, whose runs folder is a link into staging/ (as in the repository):
+    # the files are listed where git tracks them.
+    staging, results = tmp_path / "staging", tmp_path / "results"
+    results.mkdir()
+    (results / "runs").symlink_to("../staging/runs", target_is_directory=True)
+    (results / "eval").symlink_to("../staging/eval", target_is_directory=True)
     for seed in (0, 1):  # dqn seed 0 finished and evaluated, seed 1 still training
         run = staging / "runs" / "dqn" / f"seed{seed}"
         run.mkdir(parents=True)
@@ -1148,10 +1084,11 @@ def test_staged_lists_the_files_of_finished_runs_only(tmp_path, capsys):
         out = staging / "eval" / "dqn" / "seed0" / f"{layout}.json"
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text("{}")
-    staged.main(["--files", "--seeds", "0", "1", "--staging", str(staging)])
+    staged.main(["--files", "--seeds", "0", "1", "--staging", str(results)])
     files = capsys.readouterr().out.split()
+    staging = staging.resolve()
     assert f"{staging}/runs/dqn/seed0" in files and f"{staging}/runs/dqn/config.yaml" in files
     assert not any("seed1" in f for f in files)
-    staged.main(["--seeds", "0", "1", "--staging", str(staging)])
+    staged.main(["--seeds", "0", "1", "--staging", str(results)])
     n_runs = len(pipeline.all_runs(cfg)) * 2
-    assert capsys.readouterr().out.startswith(f"{staging}: 1 of {n_runs} runs finished and evaluated")
+    assert capsys.readouterr().out.startswith(f"{results}: 1 of {n_runs} runs finished and evaluated")
