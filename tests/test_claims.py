@@ -406,6 +406,25 @@ def test_a_run_that_never_reaches_the_target_counts_as_its_length(tmp_path):
     assert by_row["F2-efficiency-iddqn"].reason == "target not reached: CLARS-DQN reached it in 2/3 seeds"
 
 
+def test_a_benchmark_of_another_ars_judges_no_ars_dqn_time(tmp_path):
+    cfg = small_config()
+    root = make_results(tmp_path / "r", cfg)
+    bench = root / "benchmarks" / "bench.json"
+    data = json.loads(bench.read_text())
+    data["settings"] = {"config": {**cfg, "ars_reward": "q_features", "ars_learning_rate": 1e-4}}
+    bench.write_text(json.dumps(data))
+    _, by_row = found(root, cfg)
+    for id_ in ("T4-time", "T5-ARS"):  # ARS-DQN's time: of another ARS than the runs'
+        assert by_row[id_].verdict == NT, id_
+        assert "another ARS" in by_row[id_].reason and "ars_reward 'q_features' against 'network'" in by_row[id_].reason
+    # The baselines' overheads and the greedy step read no r: judged as with the runs' own ARS.
+    assert by_row["T4-overhead-iddqn"].verdict != NT and by_row["S4.1-inference-dqn"].verdict != NT
+    data["settings"] = {"config": cfg}
+    bench.write_text(json.dumps(data))
+    _, by_row = found(root, cfg)
+    assert by_row["T4-time"].verdict != NT and by_row["T5-ARS"].verdict != NT
+
+
 def test_cost_claims_without_a_controlled_benchmark_are_not_tested(tmp_path):
     cfg = small_config()
     root = make_results(tmp_path / "r", cfg)

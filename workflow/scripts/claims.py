@@ -46,6 +46,7 @@ from pipeline import (
 )
 from pipeline import weight_tag as tag
 
+from clars.algos import PART_KEYS
 from clars.io import atomic_write
 
 REPRODUCED, NOT_REPRODUCED, INCONCLUSIVE, NOT_TESTED = "reproduced", "not reproduced", "inconclusive", "not tested"
@@ -412,9 +413,19 @@ class Claims:
             self._bench = json.loads(self.bench_path.read_text(encoding="utf-8")) if self.bench_path.exists() else {}
         return self._bench
 
+    def bench_other_ars(self) -> dict[str, tuple]:
+        """The ARS keys whose value the benchmark ran with differs from the runs' (benchmark's, runs'):
+        a timing of another ARS says nothing of these runs' ARS-DQN."""
+        timed = self.bench().get("settings", {}).get("config", {})
+        return {k: (timed[k], self.res.config.get(k)) for k in PART_KEYS["ars"]
+                if k in timed and timed[k] != self.res.config.get(k)}
+
     def bench_runs(self, method: str) -> dict[int, dict] | None:
         """The repeats of ``clars bench`` for ``method``, by seed (every method ran once per repeat,
-        side by side); None without a benchmark of per-run wall times in this folder."""
+        side by side); None without a benchmark of per-run wall times in this folder, and for a method
+        with ARS where the benchmark timed another ARS than the runs'."""
+        if method not in BASELINES and self.bench_other_ars():
+            return None
         runs = self.bench().get("methods", {}).get(method, {}).get("runs")
         if not runs or not all({"wall", "env_steps", "episodes"} <= set(r) for r in runs):
             return None  # absent, or an older clars bench that kept no per-run wall times
@@ -795,7 +806,7 @@ class Claims:
             statistic = (f"time per greedy step, CLARS-DQN / {LABELS[m]} − 1, %, band "
                          f"[−{COMPARABLE_PERCENT:g}, {COMPARABLE_PERCENT:g}] (\"comparable\")")
             if "clars_dqn" not in timed or m not in timed:
-                rows.append(self.not_tested(id_, statistic, self.no_bench("greedy-step times", instead="")))
+                rows.append(self.not_tested(id_, statistic, self.no_bench("greedy-step times", instead="", ars=False)))
                 continue
             clars, other = (np.array(timed[k]["rounds"], np.float64) for k in ("clars_dqn", m))
             est = estimate(stats.paired_ratio, clars, other, transform=lambda r: 100.0 * (r - 1.0))
@@ -919,10 +930,17 @@ class Claims:
 
     def no_bench(self, what: str = "per-run wall times",
                  instead: str = "; the pipeline's own run times (Tables 4-5) come from jobs sharing the machine "
-                                "and are not judged") -> str:
+                                "and are not judged", ars: bool = True) -> str:
+        """Why a benchmark row is not tested; ``ars``: the row times a method with ARS."""
         name = self.bench_path.relative_to(self.res.root).as_posix()
-        problem = (f"has no {what} of these methods (an older clars bench)" if self.bench_path.exists()
-                   else "is missing (`clars bench --out <results>/benchmarks` writes it)")
+        if ars and (other := self.bench_other_ars()):
+            problem = ("timed another ARS than these runs' (" + ", ".join(
+                f"{k} {timed!r} against {runs!r}" for k, (timed, runs) in other.items())
+                + "; `clars bench --out <results>/benchmarks` re-makes it with the runs' config)")
+        elif self.bench_path.exists():
+            problem = f"has no {what} of these methods (an older clars bench)"
+        else:
+            problem = "is missing (`clars bench --out <results>/benchmarks` writes it)"
         return f"no controlled benchmark: {name} {problem}{instead}"
 
     def time_ratio_row(self, id_, other, statistic, kind, paper=None, bounds=(-INF, INF)) -> Row:
@@ -946,7 +964,7 @@ class Claims:
         for unit in BENCH_UNITS:
             pairs = self.bench_pairs(method, "dqn", unit)
             if pairs is None:
-                return self.not_tested(f"T4-overhead-{method}", statistic, self.no_bench())
+                return self.not_tested(f"T4-overhead-{method}", statistic, self.no_bench(ars=False))
             est = estimate(stats.paired_ratio, *pairs, transform=lambda r: 100.0 * (r - 1.0))
             readings.append(Reading(unit, "%", est, paper))
         n = len(pairs[0])

@@ -74,7 +74,7 @@ def main(argv=None):
     parser.add_argument("--curves", action="store_true",
                         help="also each configuration's late slope (and ARS's spread) over its finished seeds")
     parser.add_argument("--seeds", type=int, nargs="+", help="the wave's seeds (default: workflow/config.yaml's)")
-    parser.add_argument("--staging", type=Path, help="the folder the wave trains into (default: the config's results_dir)")
+    parser.add_argument("--staging", type=Path, help="the folder the wave trains into (default: results_dir)")
     args = parser.parse_args(argv)
     config = wave_config(args.seeds)
     staging = args.staging or Path(config["results_dir"])  # relative to the repository root, where it runs
