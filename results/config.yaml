@@ -5,7 +5,7 @@ collision_penalty: 1.0
 goal_reward: 1.0
 step_penalty: 0.01
 max_steps: 80
-total_steps: 200000
+total_steps: 600000
 n_envs: 16
 gamma: 0.95
 learning_rate: 0.0005
@@ -28,14 +28,14 @@ eval_every: 4000
 eval_tasks: 100
 train_map: fishbone
 ars_weight: 0.1
-ars_learning_rate: 1.0e-05
+ars_learning_rate: 0.0001
 critic_learning_rate: 0.0005
 ars_update_every: 8
 ars_window: 4096
 tau_min: 0.05
-ars_reward: network
+ars_reward: q_features
 ars_reward_init: zero
-ars_after_exploration: false
+ars_after_exploration: true
 per_alpha: 0.6
 per_beta_start: 0.4
 per_eps: 1.0e-05
@@ -54,7 +54,7 @@ her_k: 4
 her_reward: environment
 her_collisions: keep
 seeds: [0, 1, 2]
-reference_methods: []
+reference_methods: [her_dqn]
 sensitivity_weights: [0.1, 0.3, 0.5]
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]
 rollout_episodes: 3

@@ -4,10 +4,10 @@
 #     snakemake --workflow-profile workflow/profiles/paper                                   # one machine
 #     .venv/bin/python workflow/slurm/run.py --workflow-profile workflow/profiles/paper     # a SLURM cluster
 #
-# 12 configurations x 10 seeds = 120 training jobs of one core each, 1000000 environment steps each
-# (5x the default). Not measured at this scale: expect about five times a default run's train time
-# on the same machine (the default's PROVENANCE.json, wall_time_per_rule.train), about 1.5 hours
-# per run on one core at one gradient step (~17 ms) per 4 environment steps.
+# 13 configurations (DQN + HER among them, as a reference) x 10 seeds = 130 training jobs of one
+# core each, 1000000 environment steps each (1.67x the default's 600000). Not measured at this
+# scale: expect about 1.67 times a default run's training time on the same machine (2145-4475 s
+# of one core here, summary.json's wall.total over the 39 pinned runs), so 1.0-2.1 hours per run.
 cores: 16
 printshellcmds: true
 show-failed-logs: true

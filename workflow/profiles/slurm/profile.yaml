@@ -9,7 +9,7 @@
 # (Snakemake expands $VARIABLES in resource values). The workflow profile's keys win over these
 # (Snakemake merges them per key), so `cores:` there only caps the local jobs.
 executor: slurm
-jobs: 120                        # the paper profile's 120 training jobs can all wait in the queue at once
+jobs: 130                        # the paper profile's 130 training jobs can all wait in the queue at once
 latency-wait: 60                 # shared file systems show a job's outputs late
 retries: 1                       # a cancelled, preempted or timed-out training job resumes from its checkpoint
 # Job status from squeue, not the plugin's default sacct: with this plugin version sacct reports a
@@ -29,13 +29,14 @@ default-resources:
   mem_mb: 2000                   # the whole job: Snakemake's job-side process and the rule's command
 set-resources:
   train:
-    # The default profile's 200000-step runs took 867-1413 s of CPU on one core (36 runs), at most
-    # 401 MB RSS (results/benchmarks/train/*/*.tsv); the paper's runs are 5x the steps with the same
-    # replay buffer: ~1.2-2.0 h and the same memory. 240 min leaves 2x for slower cores; a job
-    # stopped at the limit resumes from its checkpoint in its retry. Memory: the default 2000 MB.
+    # The default profile's 600000-step runs took 2145-4475 s on one core (39 runs, summary.json's
+    # wall.total), at most 463 MB RSS (results/benchmarks/train/*/*.tsv); the paper's runs are 1.67x
+    # the steps with the same replay buffer: ~1.0-2.1 h and the same memory. 240 min leaves room for
+    # slower cores; a job stopped at the limit resumes from its checkpoint in its retry. Memory: the
+    # default 2000 MB.
     runtime: 240
-  # The report rules read every run's metrics: 0.11 s of CPU and 1.5 MB of arrays for a default
-  # run's metrics (measured), so at most ~70 s and ~1 GB for the paper's 120 runs of 5x the
+  # The report rules read every run's metrics: 0.11 s of CPU and 1.5 MB of arrays for a 200000-step
+  # run's metrics (measured), so at most ~70 s and ~1 GB for the paper's 130 runs of 5x those
   # steps, on top of the smoke's at most 21 s and 650 MB.
   tables: {runtime: 30, mem_mb: 4000}
   claims: {runtime: 30, mem_mb: 4000}
