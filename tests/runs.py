@@ -1,5 +1,5 @@
-"""Helpers for the tests that train: a run's metrics without its wall times, and a run killed
-right after its first checkpoint."""
+"""Helpers shared by the tests: a run's metrics without its wall times, a run killed right after
+its first checkpoint, and the ARS setting the synthetic results are designed for."""
 
 import json
 
@@ -7,6 +7,12 @@ import pytest
 
 from clars.io import metrics_lines
 from clars.training.rundir import RunDir
+
+# The setting the synthetic results of test_claims and test_workflow were designed for, the paper's:
+# r_η a network of its own (their r_eta bytes, Table 6's memory claims judged), shaping from the first
+# step, no reference method. Tests of the other settings ask for them.
+PAPER_ARS = {"ars_reward": "network", "ars_after_exploration": False, "ars_learning_rate": 1e-5,
+             "reference_methods": []}
 
 
 def metrics_without_wall(run):

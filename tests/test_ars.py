@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from runs import metrics_without_wall
 
 from clars.algos import clars_dqn, dqn
 from clars.algos.clars_dqn import ARS, Switches, meta_gradient_loss
@@ -152,6 +153,6 @@ def test_training_still_starts_exactly_as_the_pinned_runs_did(tmp_path, monkeypa
     monkeypatch.setattr(Clock, "done", property(lambda clock: clock.env_steps >= 2400))
     train(cfg, 0, tmp_path / "run")
     # the pinned runs were trained after r_spread and w_r_spread were added: they log every field, so all are compared
-    retrained = [{k: v for k, v in r.items() if k != "wall"} for r in lines(tmp_path / "run")]
-    reference = [{k: v for k, v in r.items() if k != "wall"} for r in lines(pinned)[: len(retrained)]]
+    retrained = metrics_without_wall(tmp_path / "run")
+    reference = metrics_without_wall(pinned)[: len(retrained)]
     assert len(retrained) > 50 and retrained == reference

@@ -19,17 +19,12 @@ import claims  # noqa: E402
 import pipeline  # noqa: E402
 import stats  # noqa: E402
 from analysis import Estimate, Results  # noqa: E402
+from runs import PAPER_ARS  # noqa: E402  (the synthetic results' ARS setting)
 
 from clars.io import METRICS, metrics_lines, write_metrics  # noqa: E402
 
 R, NR, INC, NT = claims.REPRODUCED, claims.NOT_REPRODUCED, claims.INCONCLUSIVE, claims.NOT_TESTED
 BASE = pipeline.read_yaml(REPO / "workflow" / "config.yaml")
-
-
-# The setting the synthetic results were designed for, the paper's: r_η a network of its own (Table 6's
-# memory claims judged), shaping from the first step, no reference method. Tests of the others ask for them.
-PAPER_ARS = {"ars_reward": "network", "ars_after_exploration": False, "ars_learning_rate": 1e-5,
-             "reference_methods": []}
 
 
 def small_config(**changes) -> dict:

@@ -33,16 +33,11 @@ import stats  # noqa: E402
 import tables  # noqa: E402
 import verify  # noqa: E402
 from analysis import Estimate, Results, mean_ci, moving_average  # noqa: E402
+from runs import PAPER_ARS  # noqa: E402  (the synthetic results' ARS setting)
 
 from clars.io import METRICS, metrics_lines, write_metrics  # noqa: E402
 
 BASE = pipeline.read_yaml(REPO / "workflow" / "config.yaml")
-
-
-# The setting the synthetic results were designed for, the paper's: r_η a network of its own (make_results
-# writes r_eta's bytes), shaping from the first step, no reference method. Tests of the others ask for them.
-PAPER_ARS = {"ars_reward": "network", "ars_after_exploration": False, "ars_learning_rate": 1e-5,
-             "reference_methods": []}
 
 
 def small_config(**changes) -> dict:
