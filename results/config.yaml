@@ -53,7 +53,7 @@ her_strategy: future
 her_k: 4
 her_reward: environment
 her_collisions: keep
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4]
 reference_methods: [her_dqn]
 sensitivity_weights: [0.1, 0.3, 0.5]
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]

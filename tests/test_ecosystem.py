@@ -268,19 +268,14 @@ def test_rliable_intervals_on_a_designed_case(monkeypatch):
     assert np.all(bands["a"][0] <= profile["a"]) and np.all(profile["a"] <= bands["a"][1])
 
 
-@pytest.mark.parametrize("n_layouts, below", [(5, 0.91), (1, 0.84)])
-def test_a_stratified_bootstrap_over_3_seeds_covers_less_than_95_percent(n_layouts, below):
-    """What the rliable captions say: rliable's stratified percentile bootstrap (each layout's seeds
-    resampled, as rliable.library.StratifiedBootstrap does) of a mean over 3 seeds, on synthetic
-    problems whose truth is known, covers well under 95% (~86% over 5 layouts, ~77% on one)."""
-    import numpy as np
+def test_a_stratified_bootstrap_over_a_few_seeds_covers_less_than_95_percent():
+    """What the rliable captions say: rliable's stratified percentile bootstrap of a mean over a few
+    seeds covers well under 95% of problems whose truth is known, less on one layout than over
+    five, and comes near 95% only with many seeds (so the simulation measures coverage at all)."""
+    import rliable_report
 
-    rng = np.random.default_rng(0)
-    problems, seeds, reps = 1000, 3, 400
-    layout_means = rng.normal(0.0, 1.0, (problems, 1, n_layouts))
-    scores = layout_means + rng.normal(0.0, 0.3, (problems, seeds, n_layouts))
-    picks = rng.integers(seeds, size=(problems, reps, seeds, n_layouts))
-    resampled = np.take_along_axis(np.broadcast_to(scores[:, None], picks.shape), picks, axis=2).mean(axis=(2, 3))
-    lo, hi = np.percentile(resampled, [2.5, 97.5], axis=1)
-    truth = layout_means.mean(axis=(1, 2))
-    assert np.mean((lo <= truth) & (truth <= hi)) < below
+    three, five = rliable_report.bootstrap_coverage(3, 5), rliable_report.bootstrap_coverage(5, 5)
+    three_on_one, five_on_one = rliable_report.bootstrap_coverage(3, 1), rliable_report.bootstrap_coverage(5, 1)
+    assert three_on_one < three < 0.9 and five_on_one < five < 0.93
+    assert three < five and three_on_one < five_on_one  # more seeds, nearer the nominal 95%
+    assert five_on_one + 0.05 < rliable_report.bootstrap_coverage(40, 1) < 0.98

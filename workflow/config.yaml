@@ -78,7 +78,7 @@ her_reward: environment    # ours: a relabelled step's reward and end are clars.
 her_collisions: keep       # ours: a collision is stored once, with its real goal: "future" offers it no goal but the cell it stayed in, and its −λ1 and end are the same for every goal; relabel gives it k goals from the cells the episode reached before
 
 # ---- pipeline (workflow/rules) ----
-seeds: [0, 1, 2]                       # ours: the decisive run's wave 1; 5 seeds (0-4) once wave 2 is trained (README explains the intervals)
+seeds: [0, 1, 2, 3, 4]                 # ours: the decisive run (wave 1 seeds 0-2, wave 2 seeds 3-4); five, so a t interval's quantile is 2.78, not 4.30 (README explains)
 reference_methods: [her_dqn]          # ours: methods the paper lacks (clars.algos.REFERENCE_METHODS), trained as every configuration and shown beside the paper's methods in Tables 2-3, Figure 2 and fig_greedy_success, never judged in CLAIMS.md
 sensitivity_weights: [0.1, 0.3, 0.5]   # paper section 4.1
 eval_layouts: [fishbone, chevron, discrete_cross_aisle, diagonal_cross_aisle, flying_v, leaf]

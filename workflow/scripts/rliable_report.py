@@ -9,9 +9,10 @@ Made with the rliable library (Agarwal et al., "Deep Reinforcement Learning at t
 Statistical Precipice", NeurIPS 2021), which needs the ``rliable`` extra (``pip install -e
 '.[rliable]'``). A score is one run's greedy success rate on one layout's 300 fixed tasks (its
 eval JSON), so a method has seeds × layouts scores. The intervals are rliable's stratified
-percentile bootstrap: each layout's seeds resampled with replacement. At 3 seeds that covers less
-than its nominal 95% (tests/test_ecosystem.py measures it), which is why CLAIMS.md's verdicts stay
-on the Student-t intervals of Tables 2 and 3; these are shown because RL users read them.
+percentile bootstrap: each layout's seeds resampled with replacement. At a handful of seeds that
+covers less than its nominal 95% (`bootstrap_coverage` measures how much less, and the captions say
+it), which is why CLAIMS.md's verdicts stay on the Student-t intervals of Tables 2 and 3; these are
+shown because RL users read them.
 
 The outputs are committed, so they are written to be the same bytes on any machine: numpy's
 global generator is seeded before each bootstrap (rliable 1.2.0 draws its resamples from it and
@@ -108,6 +109,20 @@ def n_tasks_of(res: Results, layouts) -> int:
     return counts.pop()
 
 
+def bootstrap_coverage(n_seeds: int, n_layouts: int, problems: int = 1000, reps: int = 400) -> float:
+    """How often the stratified percentile bootstrap's 95% interval (each layout's seeds resampled, as
+    rliable's StratifiedBootstrap does) of a mean over ``n_seeds`` x ``n_layouts`` scores holds the
+    true mean, over synthetic problems whose truth is known (layouts differ by 1, seeds by 0.3)."""
+    rng = np.random.default_rng(SEED)
+    layout_means = rng.normal(0.0, 1.0, (problems, 1, n_layouts))
+    scores = layout_means + rng.normal(0.0, 0.3, (problems, n_seeds, n_layouts))
+    picks = rng.integers(n_seeds, size=(problems, reps, n_seeds, n_layouts))
+    resampled = np.take_along_axis(np.broadcast_to(scores[:, None], picks.shape), picks, axis=2).mean(axis=(2, 3))
+    lo, hi = np.percentile(resampled, [2.5, 97.5], axis=1)
+    truth = layout_means.mean(axis=(1, 2))
+    return float(np.mean((lo <= truth) & (truth <= hi)))
+
+
 # ---- the table ---------------------------------------------------------------------------------
 
 
@@ -126,7 +141,9 @@ def caption_notes(res: Results, groups: dict) -> list[str]:
         f"{INTERVAL_REPS} resamples, numpy seed {SEED}).",
         f"CLAIMS.md's verdicts do not use these intervals: they stay on the Student-t intervals of Tables 2 and 3, "
         f"which keep their 95% at {n} seeds (tests/test_claims.py), while this bootstrap over {n} seeds covers less "
-        "(about 86% for a mean over 5 layouts and 77% on one, in tests/test_ecosystem.py's simulation).",
+        f"(about {bootstrap_coverage(n, len(unseen)):.0%} for a mean over {len(unseen)} layouts and "
+        f"{bootstrap_coverage(n, 1):.0%} on one, in rliable_report.bootstrap_coverage's simulation of problems "
+        "whose truth is known).",
     ]
 
 
