@@ -6,8 +6,8 @@
 #
 # 13 configurations (DQN + HER among them, as a reference) x 10 seeds = 130 training jobs of one
 # core each, 1000000 environment steps each (1.67x the default's 600000). Not measured at this
-# scale: expect about 1.67 times a default run's training time on the same machine (2145-4475 s
-# of one core here, summary.json's wall.total over the 39 pinned runs), so 1.0-2.1 hours per run.
+# scale: expect about 1.67 times a default run's training time on the same machine (2043-4475 s
+# of one core here, summary.json's wall.total over the 65 pinned runs), so 0.9-2.1 hours per run.
 cores: 16
 printshellcmds: true
 show-failed-logs: true

@@ -29,9 +29,9 @@ default-resources:
   mem_mb: 2000                   # the whole job: Snakemake's job-side process and the rule's command
 set-resources:
   train:
-    # The default profile's 600000-step runs took 2145-4475 s on one core (39 runs, summary.json's
+    # The default profile's 600000-step runs took 2043-4475 s on one core (65 runs, summary.json's
     # wall.total), at most 463 MB RSS (results/benchmarks/train/*/*.tsv); the paper's runs are 1.67x
-    # the steps with the same replay buffer: ~1.0-2.1 h and the same memory. 240 min leaves room for
+    # the steps with the same replay buffer: ~0.9-2.1 h and the same memory. 240 min leaves room for
     # slower cores; a job stopped at the limit resumes from its checkpoint in its retry. Memory: the
     # default 2000 MB.
     runtime: 240
